@@ -1,0 +1,96 @@
+//! Latency of the real-time parts: `cargo bench`.
+//!
+//! - `mac_step`: one MAC step (order 3, point output, warm start) along the standard
+//!   figure-eight, replaying the poses of a closed-loop run so that only the law is timed.
+//! - `taylor_step/{value,with_jacobian}/M`: `Phi_T^M` of eq. 6 for orders 1-8, value only and
+//!   with the Jacobian with respect to the input, from the unicycle's closed-form coefficients.
+//! - `taylor_step_by_jets/...`: the same map by the generic recursion of eq. 9 (any model).
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use mactrack::plant::exact_unicycle_step;
+use mactrack::ring::{Dual, Ring};
+use mactrack::taylor::{taylor_map_by_jets_of_order, taylor_map_of_order};
+use mactrack::{MacLaw, MacSettings, SkidForecast, SkiddingUnicycle};
+
+const PERIOD: f64 = 0.1;
+
+/// The figure-eight of SCENARIOS.md (A = 2 m, 40 s lap) at sample `k`.
+fn figure_eight(k: usize) -> [f64; 3] {
+    let w = 2.0 * std::f64::consts::PI / 40.0;
+    let t = k as f64 * PERIOD;
+    let (s, c) = (w * t).sin_cos();
+    let c2 = (2.0 * w * t).cos();
+    [2.0 * s, 2.0 * s * c, (2.0 * w * c2).atan2(2.0 * w * c)]
+}
+
+fn mac_step(c: &mut Criterion) {
+    let reference: Vec<[f64; 3]> = (0..=800).map(figure_eight).collect();
+    let mut law = MacLaw::new(MacSettings::default()).expect("default settings are valid");
+    // the poses of one closed-loop run on the exact plant, replayed so that only the law is timed
+    let mut poses = vec![[0.0, 0.0, 30f64.to_radians()]];
+    for k in 0..799 {
+        let step = law
+            .step(&poses[k], &reference[k], &reference[k + 1], SkidForecast::default())
+            .expect("finite arguments");
+        poses.push(exact_unicycle_step(&poses[k], &step.control, 0.0, PERIOD));
+    }
+    law.reset();
+    let mut k = 0usize;
+    c.bench_function("mac_step", |b| {
+        b.iter(|| {
+            let step = law
+                .step(black_box(&poses[k]), &reference[k], &reference[k + 1], SkidForecast::default())
+                .expect("finite arguments");
+            k += 1;
+            if k == poses.len() {
+                k = 0;
+                law.reset();
+            }
+            step.control
+        })
+    });
+}
+
+fn taylor_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("taylor_step");
+    let (x, u, eta) = ([0.3, -0.2, 0.8], [0.4, 0.6], 0.03);
+    for order in 1..=8 {
+        let map = taylor_map_of_order::<SkiddingUnicycle, f64, 3, 2>(order).expect("order 1..=8");
+        group.bench_with_input(BenchmarkId::new("value", order), &order, |b, _| {
+            b.iter(|| map(&SkiddingUnicycle, black_box(&x), black_box(&u), black_box(eta), PERIOD))
+        });
+        let map_du =
+            taylor_map_of_order::<SkiddingUnicycle, Dual<2>, 3, 2>(order).expect("order 1..=8");
+        let xd = x.map(Dual::constant);
+        group.bench_with_input(BenchmarkId::new("with_jacobian", order), &order, |b, _| {
+            b.iter(|| {
+                let ud = [Dual::variable(black_box(u[0]), 0), Dual::variable(black_box(u[1]), 1)];
+                map_du(&SkiddingUnicycle, &xd, &ud, Dual::constant(eta), PERIOD)
+            })
+        });
+    }
+    group.finish();
+    let mut group = c.benchmark_group("taylor_step_by_jets");
+    for order in 1..=8 {
+        let map = taylor_map_by_jets_of_order::<SkiddingUnicycle, f64, 3, 2>(order)
+            .expect("order 1..=8");
+        group.bench_with_input(BenchmarkId::new("value", order), &order, |b, _| {
+            b.iter(|| map(&SkiddingUnicycle, black_box(&x), black_box(&u), black_box(eta), PERIOD))
+        });
+        let map_du = taylor_map_by_jets_of_order::<SkiddingUnicycle, Dual<2>, 3, 2>(order)
+            .expect("order 1..=8");
+        let xd = x.map(Dual::constant);
+        group.bench_with_input(BenchmarkId::new("with_jacobian", order), &order, |b, _| {
+            b.iter(|| {
+                let ud = [Dual::variable(black_box(u[0]), 0), Dual::variable(black_box(u[1]), 1)];
+                map_du(&SkiddingUnicycle, &xd, &ud, Dual::constant(eta), PERIOD)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, mac_step, taylor_step);
+criterion_main!(benches);

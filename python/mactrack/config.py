@@ -1,0 +1,491 @@
+"""The configuration file (TOML) of SCENARIOS.md: loading, validation, typed access.
+
+Every run — the command-line tool, the simulator, the benchmarks, the tests — goes through
+:func:`load_config` or :func:`config_from_dict`. Units are SI (m, s, rad, m/s, rad/s) except
+keys ending in ``_deg``. Unknown sections and keys, wrong types and out-of-range values raise
+:class:`~mactrack.errors.ConfigError` with a message that names the key, its value and what
+is allowed, e.g. ``controller.epsilon = 1.5: expected a number with 0 <= epsilon < 1``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mactrack.errors import ConfigError
+
+# --------------------------------------------------------------------------- field helpers
+
+
+def _spec(default: Any, kind: str, check: Callable[[Any], bool] | None, expected: str) -> Any:
+    """A dataclass field whose metadata says how the loader checks it."""
+    return field(default=default, metadata={"kind": kind, "check": check, "expected": expected})
+
+
+def _positive(x: float) -> bool:
+    return x > 0
+
+
+def _non_negative(x: float) -> bool:
+    return x >= 0
+
+
+def _any(_: Any) -> bool:
+    return True
+
+
+# --------------------------------------------------------------------------- sections
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """``[robot]``: geometry and limits of the differential-drive robot."""
+
+    wheel_radius: float = _spec(0.05, "float", _positive, "a number > 0 [m]")
+    axle_length: float = _spec(0.30, "float", _positive, "a number > 0 [m]")
+    c: float = _spec(0.10, "float", _positive, "a number > 0 [m] (H to C, seed Fig. 1)")
+    v_max: float = _spec(1.0, "float", _positive, "a number > 0 [m/s]")
+    w_max: float = _spec(3.0, "float", _positive, "a number > 0 [rad/s]")
+    wheel_speed_max: float | None = _spec(
+        None, "float?", _positive, "a number > 0 [rad/s], or absent for no wheel-speed limit"
+    )
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """``[controller]``: the MAC law (seed §4) and where its skid velocity comes from."""
+
+    T: float = _spec(0.1, "float", lambda t: 0 < t <= 10, "a number with 0 < T <= 10 [s]")
+    order: int = _spec(3, "int", lambda m: 1 <= m <= 20, "an integer with 1 <= order <= 20")
+    epsilon: float = _spec(
+        0.5, "float", lambda e: 0 <= e < 1, "a number with 0 <= epsilon < 1"
+    )
+    output: str = _spec("point", "choice:point,pose", None, "")
+    skid: str = _spec("estimate", "choice:ignore,known,estimate", None, "")
+    delay_steps: int = _spec(
+        0, "int", lambda d: 0 <= d <= 50, "an integer with 0 <= delay_steps <= 50"
+    )
+    reference: str = _spec("tracking", "choice:tracking,setpoint", None, "")
+    prediction: str = _spec("measured", "choice:measured,open-loop", None, "")
+    crab: bool = _spec(True, "bool", None, "true or false")
+    pose_weights: tuple[float, float, float] = _spec(
+        (1.0, 1.0, 1.0), "floats:3", lambda w: w[0] > 0 and w[1] > 0 and w[2] >= 0,
+        "3 numbers [1/m, 1/m, 1/rad], the first two > 0, the third >= 0",
+    )
+    max_iterations: int = _spec(
+        20, "int", lambda n: 1 <= n <= 1000, "an integer with 1 <= max_iterations <= 1000"
+    )
+    rho: float = _spec(0.2, "float", _positive, "a number > 0 [m/s] (the skid bound of eq. 5)")
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """``[estimator]``: the online skid estimator (``controller.skid = "estimate"``).
+
+    The measurement noise defaults to the ``[sensors]`` section when it is present, else to
+    an exact pose (0.1 mm, 0.01 deg).
+    """
+
+    position_noise: float | None = _spec(
+        None, "float?", _positive, "a number > 0 [m] (std of the position fix)"
+    )
+    heading_noise_deg: float | None = _spec(
+        None, "float?", _positive, "a number > 0 [deg] (std of the heading)"
+    )
+    eta_noise: float = _spec(0.02, "float", _non_negative, "a number >= 0 [m/s/sqrt(s)]")
+    eta_rate_noise: float = _spec(0.05, "float", _non_negative, "a number >= 0 [m/s^2/sqrt(s)]")
+    position_process_noise: float = _spec(
+        0.002, "float", _non_negative, "a number >= 0 [m/sqrt(s)]"
+    )
+    heading_process_noise: float = _spec(
+        0.002, "float", _non_negative, "a number >= 0 [rad/sqrt(s)]"
+    )
+
+
+@dataclass(frozen=True)
+class PathConfig:
+    """``[path]``: the reference path (SCENARIOS.md; keys per kind)."""
+
+    kind: str = _spec("figure8", "choice:figure8,circle,line,waypoints", None, "")
+    size: float = _spec(2.0, "float", _positive, "a number > 0 [m]")
+    period: float = _spec(40.0, "float", _positive, "a number > 0 [s]")
+    speed: float = _spec(0.4, "float", _positive, "a number > 0 [m/s]")
+    heading_deg: float = _spec(45.0, "float", _any, "a finite number [deg]")
+    points: tuple[tuple[float, float], ...] = _spec(
+        (), "points", lambda p: len(p) >= 2, "a list of at least 2 points [[x, y], ...] [m]"
+    )
+
+
+#: The keys each path kind uses (``kind`` aside).
+PATH_KEYS = {
+    "figure8": ("size", "period"),
+    "circle": ("size", "period"),
+    "line": ("speed", "heading_deg"),
+    "waypoints": ("points", "speed"),
+}
+
+
+@dataclass(frozen=True)
+class SkidTerm:
+    """One term of ``[skid].terms``; eta(t) is the sum of the terms (SCENARIOS.md)."""
+
+    kind: str
+    value: float = 0.0
+    amplitude: float = 0.0
+    omega: float = 0.0
+    phase: float = 0.0
+    times: tuple[float, ...] = ()
+    values: tuple[float, ...] = ()
+    file: Path | None = None
+
+
+@dataclass(frozen=True)
+class SkidConfig:
+    """``[skid]``: the skid velocity eta(t) [m/s] of the plant, a sum of terms."""
+
+    terms: tuple[SkidTerm, ...] = ()
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    """``[sensors]``: what the controller sees of the true pose (absent: the true pose)."""
+
+    position_noise: float = _spec(0.005, "float", _non_negative, "a number >= 0 [m]")
+    heading_noise_deg: float = _spec(0.5, "float", _non_negative, "a number >= 0 [deg]")
+    seed: int = _spec(1, "int", _non_negative, "an integer >= 0")
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """``[plant]``: the simulated robot."""
+
+    delay_steps: int = _spec(
+        0, "int", lambda d: 0 <= d <= 50, "an integer with 0 <= delay_steps <= 50"
+    )
+    substeps: int = _spec(
+        20, "int", lambda n: 1 <= n <= 1000, "an integer with 1 <= substeps <= 1000"
+    )
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """``[sim]``: duration and start pose."""
+
+    duration: float = _spec(80.0, "float", _positive, "a number > 0 [s]")
+    start: tuple[float, float] = _spec((0.0, 0.0), "floats:2", None, "2 numbers [x, y] [m]")
+    start_heading_deg: float = _spec(30.0, "float", _any, "a finite number [deg]")
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """``[metrics]``."""
+
+    settle_time: float = _spec(10.0, "float", _non_negative, "a number >= 0 [s]")
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration: one attribute per section."""
+
+    robot: RobotConfig = RobotConfig()
+    controller: ControllerConfig = ControllerConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
+    path: PathConfig = PathConfig()
+    skid: SkidConfig = SkidConfig()
+    sensors: SensorsConfig | None = None
+    plant: PlantConfig = PlantConfig()
+    sim: SimConfig = SimConfig()
+    metrics: MetricsConfig = MetricsConfig()
+    #: The file this configuration was read from, if any.
+    source: Path | None = None
+
+    @property
+    def steps(self) -> int:
+        """The number of sampling periods in the run: ``round(sim.duration / controller.T)``."""
+        return int(round(self.sim.duration / self.controller.T))
+
+    def with_changes(self, changes: Mapping[str, Mapping[str, Any]]) -> Config:
+        """A copy with ``{section: {key: value}}`` changed, validated like a file."""
+        data = self.to_dict()
+        for section, keys in changes.items():
+            data.setdefault(section, {})
+            if section == "skid":
+                data[section] = dict(keys)
+            else:
+                data[section].update(keys)
+        return config_from_dict(data, base_dir=self.source.parent if self.source else None,
+                                source=self.source)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as TOML-shaped data (paths as strings, tuples as lists)."""
+        data: dict[str, Any] = {}
+        for section in _SECTIONS:
+            value = getattr(self, section)
+            if value is None:
+                continue
+            if section == "skid":
+                data["skid"] = {"terms": [_term_to_dict(t) for t in value.terms]}
+            elif section == "path":
+                keys = ("kind",) + PATH_KEYS[value.kind]
+                data["path"] = {k: _plain(getattr(value, k)) for k in keys}
+            else:
+                data[section] = {
+                    f.name: _plain(getattr(value, f.name))
+                    for f in dataclasses.fields(value)
+                    if getattr(value, f.name) is not None
+                }
+        return data
+
+
+_SECTIONS: dict[str, type] = {
+    "robot": RobotConfig,
+    "controller": ControllerConfig,
+    "estimator": EstimatorConfig,
+    "path": PathConfig,
+    "skid": SkidConfig,
+    "sensors": SensorsConfig,
+    "plant": PlantConfig,
+    "sim": SimConfig,
+    "metrics": MetricsConfig,
+}
+
+#: The keys of each skid term kind, with their defaults (None: required).
+SKID_TERM_KEYS: dict[str, dict[str, Any]] = {
+    "constant": {"value": None},
+    "sine": {"amplitude": None, "omega": None, "phase": 0.0},
+    "steps": {"times": None, "values": None},
+    "csv": {"file": None},
+}
+
+# --------------------------------------------------------------------------- loading
+
+
+def load_config(path: str | Path) -> Config:
+    """Reads and validates a TOML configuration file.
+
+    Relative file names inside it (a skid ``csv`` term) are resolved against the file's
+    directory. Raises :class:`ConfigError` naming the offending key.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"config file {str(path)!r} does not exist") from None
+    except OSError as error:
+        raise ConfigError(f"config file {str(path)!r} cannot be read: {error.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    return config_from_dict(data, base_dir=path.parent, source=path.resolve())
+
+
+def config_from_toml(text: str, base_dir: Path | None = None) -> Config:
+    """Validates configuration text in TOML."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"not valid TOML: {error}") from None
+    return config_from_dict(data, base_dir=base_dir)
+
+
+def config_from_dict(
+    data: Mapping[str, Any], base_dir: Path | None = None, source: Path | None = None
+) -> Config:
+    """Validates TOML-shaped data (``{section: {key: value}}``) into a :class:`Config`."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"a configuration is a table of sections, got {type(data).__name__}")
+    unknown = sorted(set(data) - set(_SECTIONS))
+    if unknown:
+        raise ConfigError(
+            f"unknown section [{unknown[0]}]: expected one of {', '.join(_SECTIONS)}"
+        )
+    sections: dict[str, Any] = {}
+    for name, cls in _SECTIONS.items():
+        raw = data.get(name)
+        if raw is None:
+            continue
+        if not isinstance(raw, Mapping):
+            raise ConfigError(f"[{name}] must be a table of keys, got {raw!r}")
+        if name == "skid":
+            sections[name] = _skid_section(raw, base_dir)
+        else:
+            if name == "path":
+                _check_path_keys(raw)
+            sections[name] = _section(name, cls, raw)
+    config = Config(source=source, **sections)
+    _check_across_sections(config)
+    return config
+
+
+def _section(name: str, cls: type, raw: Mapping[str, Any]) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"unknown key {name}.{unknown[0]}: expected one of {', '.join(fields)}"
+        )
+    values = {key: _value(f"{name}.{key}", raw[key], fields[key].metadata) for key in raw}
+    return cls(**values)
+
+
+def _value(key: str, value: Any, meta: Mapping[str, Any]) -> Any:
+    """Type-checks and range-checks one value by its field's metadata."""
+    kind: str = meta["kind"]
+    check = meta["check"]
+    expected: str = meta["expected"]
+    if kind.startswith("choice:"):
+        options = kind.split(":", 1)[1].split(",")
+        if value not in options:
+            raise ConfigError(
+                f"{key} = {value!r}: expected one of {', '.join(repr(o) for o in options)}"
+            )
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} = {value!r}: expected {expected}")
+        return value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key} = {value!r}: expected {expected}")
+    elif kind in ("float", "float?"):
+        value = _number(key, value, expected)
+    elif kind.startswith("floats:"):
+        count = int(kind.split(":")[1])
+        if not isinstance(value, list | tuple) or len(value) != count:
+            raise ConfigError(f"{key} = {value!r}: expected {expected}")
+        value = tuple(_number(key, v, expected) for v in value)
+    elif kind == "points":
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{key} = {value!r}: expected {expected}")
+        points = []
+        for point in value:
+            if not isinstance(point, list | tuple) or len(point) != 2:
+                raise ConfigError(f"{key} = {value!r}: expected {expected}")
+            points.append((_number(key, point[0], expected), _number(key, point[1], expected)))
+        value = tuple(points)
+    if check is not None and not check(value):
+        raise ConfigError(f"{key} = {_plain(value)!r}: expected {expected}")
+    return value
+
+
+def _number(key: str, value: Any, expected: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{key} = {value!r}: expected {expected}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ConfigError(f"{key} = {value!r}: expected {expected}")
+    return number
+
+
+def _check_path_keys(raw: Mapping[str, Any]) -> None:
+    kind = raw.get("kind", PathConfig.kind)
+    if kind not in PATH_KEYS:
+        return  # the choice check reports it
+    used = PATH_KEYS[kind]
+    for key in raw:
+        if key != "kind" and key in PATH_KEYS_ALL and key not in used:
+            raise ConfigError(
+                f"path.{key} is not used by path.kind = {kind!r} (its keys: {', '.join(used)})"
+            )
+
+
+PATH_KEYS_ALL = {key for keys in PATH_KEYS.values() for key in keys}
+
+
+def _skid_section(raw: Mapping[str, Any], base_dir: Path | None) -> SkidConfig:
+    unknown = sorted(set(raw) - {"terms"})
+    if unknown:
+        raise ConfigError(f"unknown key skid.{unknown[0]}: expected terms")
+    terms = raw.get("terms", [])
+    if not isinstance(terms, list):
+        raise ConfigError(f"skid.terms = {terms!r}: expected a list of tables")
+    return SkidConfig(tuple(_skid_term(i, t, base_dir) for i, t in enumerate(terms)))
+
+
+def _skid_term(index: int, raw: Any, base_dir: Path | None) -> SkidTerm:
+    where = f"skid.terms[{index}]"
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{where} = {raw!r}: expected a table such as "
+                          "{ kind = \"constant\", value = 0.03 }")
+    kind = raw.get("kind")
+    if kind not in SKID_TERM_KEYS:
+        raise ConfigError(
+            f"{where}.kind = {kind!r}: expected one of "
+            + ", ".join(repr(k) for k in SKID_TERM_KEYS)
+        )
+    keys = SKID_TERM_KEYS[kind]
+    unknown = sorted(set(raw) - set(keys) - {"kind"})
+    if unknown:
+        raise ConfigError(
+            f"unknown key {where}.{unknown[0]} for kind = {kind!r}: expected {', '.join(keys)}"
+        )
+    missing = [k for k, default in keys.items() if default is None and k not in raw]
+    if missing:
+        raise ConfigError(f"{where} (kind = {kind!r}) needs {missing[0]}")
+    values = {k: raw.get(k, default) for k, default in keys.items()}
+    if kind in ("constant", "sine"):
+        numbers = {k: _number(f"{where}.{k}", v, "a finite number") for k, v in values.items()}
+        return SkidTerm(kind=kind, **numbers)
+    if kind == "steps":
+        times = _number_list(f"{where}.times", values["times"])
+        levels = _number_list(f"{where}.values", values["values"])
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ConfigError(f"{where}.times = {list(times)}: expected increasing times [s]")
+        if len(levels) != len(times) + 1:
+            raise ConfigError(
+                f"{where}.values has {len(levels)} entries: expected len(times) + 1 = "
+                f"{len(times) + 1} (the level before the first time, then after each)"
+            )
+        return SkidTerm(kind=kind, times=times, values=levels)
+    file = values["file"]
+    if not isinstance(file, str) or not file:
+        raise ConfigError(f"{where}.file = {file!r}: expected a file name")
+    path = Path(file)
+    if not path.is_absolute() and base_dir is not None:
+        path = base_dir / path
+    if not path.is_file():
+        raise ConfigError(f"{where}.file = {file!r}: no such file ({path})")
+    return SkidTerm(kind=kind, file=path.resolve())
+
+
+def _number_list(key: str, value: Any) -> tuple[float, ...]:
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"{key} = {value!r}: expected a list of numbers")
+    return tuple(_number(key, v, "a list of finite numbers") for v in value)
+
+
+def _check_across_sections(config: Config) -> None:
+    if config.metrics.settle_time >= config.sim.duration:
+        raise ConfigError(
+            f"metrics.settle_time = {config.metrics.settle_time}: expected less than "
+            f"sim.duration = {config.sim.duration} [s]"
+        )
+    if config.steps < 1:
+        raise ConfigError(
+            f"sim.duration = {config.sim.duration}: expected at least one sampling period "
+            f"controller.T = {config.controller.T} [s]"
+        )
+
+
+def _term_to_dict(term: SkidTerm) -> dict[str, Any]:
+    keys = SKID_TERM_KEYS[term.kind]
+    out: dict[str, Any] = {"kind": term.kind}
+    for key in keys:
+        out[key] = _plain(getattr(term, key))
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """TOML-shaped copies: tuples become lists, paths strings."""
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    return copy.copy(value)

@@ -1,0 +1,404 @@
+"""The real-time MAC loop on a DU ROBO: one control cycle every sampling period T.
+
+Cycle ``k`` is due at ``t0 + k T``.  It reads STATE, fuses it into the pose of H
+(:mod:`mactrack.driver.odometry`), asks the controller for ``(v, w)`` towards the reference at
+``(k + sigma) T`` (seed eq. 20-25), turns that into wheel speeds with the robot's ``r`` and
+``l`` (seed eq. 2-3), scales them into the robot's limit and sends SET_WHEELS.
+
+Deadline accounting: a cycle's lateness is how long after its due time it started; a cycle is
+late when it finished after the next one was due; when a whole period was missed the loop
+skips to the current period rather than running a backlog.  A cycle without STATE sends no
+command (the robot's watchdog, set to a few periods at connect, stops the motors if this
+goes on); when no valid reply came for ``robot_gone_periods`` periods the run ends with a
+LinkError, and a port that fails (a device unplugged) ends it at once.  Whatever ends the
+run (its duration, SIGINT/SIGTERM, an error), STOP is sent before the loop returns or raises.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mactrack.driver.cyclelog import CYCLE_FIELDS, CycleLog
+from mactrack.driver.kinematics import limit_wheel_speeds, wheel_speeds
+from mactrack.driver.messages import AckStatus, Info
+from mactrack.driver.odometry import PoseEstimate, PoseEstimator
+from mactrack.driver.robot import CommandError, DuRobo, LinkStats, NoReplyError
+from mactrack.driver.shutdown import StopRequested, stop_signals_raise
+from mactrack.errors import ConfigError, LinkError, MactrackError
+
+_DISABLED_ACKS_LIMIT = 3
+
+
+class RobotFault(MactrackError):
+    """The robot reports that it cannot drive (motor fault, motors kept disabled)."""
+
+
+class Controller(Protocol):
+    """What the loop needs from a tracking controller (``mactrack.MacController``)."""
+
+    @property
+    def sigma(self) -> int:
+        """Relative order: the reference is taken ``sigma`` periods ahead."""
+        ...
+
+    def step(
+        self,
+        pose: NDArray[np.float64],
+        reference_now: NDArray[np.float64],
+        reference_next: NDArray[np.float64],
+        eta: float | None = None,
+    ) -> tuple[float, float]:
+        """``(v [m/s], w [rad/s])`` for the measured ``pose`` ``[x, y, theta]``."""
+        ...
+
+
+class ReferencePath(Protocol):
+    """What the loop needs from a reference path (``mactrack.paths``)."""
+
+    def pose(self, t: Any) -> NDArray[np.float64]:
+        """Reference pose(s) ``[x_r, y_r, theta_r]`` at time(s) ``t`` [s]."""
+        ...
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """Timing and safety settings of a run."""
+
+    #: Sampling period T [s].
+    period_s: float
+    #: How long to track [s].
+    duration_s: float
+    #: Angle from the world's north to magnetic north, positive east [rad] (odometry module).
+    declination_rad: float = 0.0
+    #: Watchdog timeout set at connect, in periods.
+    watchdog_periods: float = 3.0
+    #: The run ends when no valid reply came for this many periods.
+    robot_gone_periods: float = 3.0
+    #: How long to wait for the first position fix before moving [s].
+    first_fix_timeout_s: float = 1.0
+    #: Errors "after settle" leave out the first seconds [s].
+    settle_time_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "period_s",
+            "duration_s",
+            "watchdog_periods",
+            "robot_gone_periods",
+            "first_fix_timeout_s",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigError(f"{name}: got {value!r}; expected a positive number")
+        if not math.isfinite(self.declination_rad):
+            raise ConfigError(
+                f"declination_rad: got {self.declination_rad!r}; expected a finite angle"
+            )
+
+    @property
+    def cycles(self) -> int:
+        """Number of control cycles in ``duration_s``."""
+        return max(1, round(self.duration_s / self.period_s))
+
+
+@dataclass
+class RunSummary:
+    """What happened in one run."""
+
+    port: str
+    period_s: float
+    planned_cycles: int
+    cycles: int = 0
+    skipped_cycles: int = 0
+    late_cycles: int = 0
+    lateness_s: list[float] = field(default_factory=list)
+    missed_states: int = 0
+    missed_acks: int = 0
+    saturated_cycles: int = 0
+    clipped_acks: int = 0
+    watchdog_trips: int = 0
+    fix_cycles: int = 0
+    position_errors_m: list[float] = field(default_factory=list)
+    settled_errors_m: list[float] = field(default_factory=list)
+    link: LinkStats = field(default_factory=LinkStats)
+    info: Info | None = None
+    ended_by: str = "not started"
+    stop_acknowledged: bool = False
+    stop_signal: int | None = None
+    error: MactrackError | None = None
+
+    @property
+    def exit_status(self) -> int:
+        """0 for a full run, 128 + signum when a signal ended it, the error's code after one."""
+        if self.error is not None:
+            return self.error.exit_code
+        if self.stop_signal is not None:
+            return 128 + self.stop_signal
+        return 0
+
+    def lateness_ms(self) -> dict[str, float]:
+        """Median, p99 and max of the cycle lateness [ms] (NaN without cycles)."""
+        if not self.lateness_s:
+            return {"median": math.nan, "p99": math.nan, "max": math.nan}
+        lateness = np.asarray(self.lateness_s) * 1e3
+        return {
+            "median": float(np.median(lateness)),
+            "p99": float(np.percentile(lateness, 99)),
+            "max": float(lateness.max()),
+        }
+
+    def lines(self) -> list[str]:
+        """The summary as a few lines of text."""
+        lateness = self.lateness_ms()
+        link = self.link
+        lines = []
+        if self.info is not None:
+            info = self.info
+            lines.append(
+                f"robot: firmware {info.firmware}, wheel radius {info.wheel_radius_m:.4f} m, "
+                f"axle length {info.axle_length_m:.4f} m, {info.ticks_per_rev} ticks/rev, "
+                f"wheel-speed limit {info.wheel_speed_max_rad_s:.3f} rad/s"
+            )
+        lines += [
+            f"{self.cycles} of {self.planned_cycles} cycles of T = {self.period_s:.3f} s on "
+            f"{self.port}; ended by {self.ended_by}",
+            f"  lateness: median {lateness['median']:.2f} ms, p99 {lateness['p99']:.2f} ms, "
+            f"max {lateness['max']:.2f} ms; late cycles {self.late_cycles}, "
+            f"skipped {self.skipped_cycles}",
+            f"  link: {link.requests} requests, {link.attempts - link.requests} resent, "
+            f"{link.timeouts} timeouts, {link.error_replies} ERROR replies, "
+            f"{link.rejected_frames} rejected frames, {link.stray_replies} stray replies; "
+            f"cycles without STATE {self.missed_states}, without ACK {self.missed_acks}",
+            f"  commands: {self.saturated_cycles} scaled into the wheel-speed limit, "
+            f"{self.clipped_acks} clipped by the robot, {self.watchdog_trips} STATEs with the "
+            f"watchdog tripped; position fixes in {self.fix_cycles} cycles",
+        ]
+        if self.position_errors_m:
+            settled = _rms(self.settled_errors_m)
+            lines.append(
+                f"  measured position vs reference: rms {_rms(self.position_errors_m):.4f} m, "
+                f"max {max(self.position_errors_m):.4f} m, rms after settle {settled:.4f} m"
+            )
+        lines.append("  STOP acknowledged" if self.stop_acknowledged else "  STOP not acknowledged")
+        return lines
+
+
+def _rms(values: Sequence[float]) -> float:
+    return float(np.sqrt(np.mean(np.square(values)))) if values else math.nan
+
+
+class MacLoop:
+    """Runs ``controller`` on ``robot`` along ``path`` at the period of ``settings``."""
+
+    def __init__(
+        self,
+        robot: DuRobo,
+        controller: Controller,
+        path: ReferencePath,
+        settings: LoopSettings,
+        log: CycleLog | None = None,
+    ) -> None:
+        self.robot = robot
+        self.controller = controller
+        self.path = path
+        self.settings = settings
+        self.log = log
+        self.summary = RunSummary(robot.port, settings.period_s, settings.cycles, link=robot.stats)
+        self._disabled_acks = 0
+
+    def run(self) -> RunSummary:
+        """Connect, track for the settings' duration, send STOP; the summary says how it went.
+
+        An error a user can meet (link, robot fault, bad command) ends the run and is kept in
+        ``summary.error`` after STOP was sent; other exceptions propagate, also after STOP.
+        """
+        summary = self.summary
+        with stop_signals_raise():
+            try:
+                self._connect_and_track()
+            except StopRequested as stop:
+                summary.ended_by = str(stop)
+                summary.stop_signal = stop.signum
+            except MactrackError as error:
+                summary.ended_by = "error"
+                summary.error = error
+            finally:
+                summary.stop_acknowledged = self._send_stop()
+        return summary
+
+    def _send_stop(self) -> bool:
+        """STOP, trying as the client's retries allow; whether the robot acknowledged it."""
+        try:
+            self.robot.stop()
+        except LinkError:
+            return False
+        return True
+
+    def _connect_and_track(self) -> None:
+        settings = self.settings
+        robot = self.robot
+        info = robot.connect(settings.watchdog_periods * settings.period_s)
+        self.summary.info = info
+        estimator = PoseEstimator(
+            info, settings.declination_rad, robot.codec.encoder_modulus, robot.codec.clock_modulus_s
+        )
+        self._wait_first_fix(estimator)
+        self.summary.ended_by = "duration"
+        period_s = settings.period_s
+        start_s = time.monotonic()
+        k = 0
+        while k < settings.cycles:
+            due_s = start_s + k * period_s
+            now_s = time.monotonic()
+            if now_s < due_s:
+                time.sleep(due_s - now_s)
+                now_s = time.monotonic()
+            elif now_s >= due_s + period_s:
+                skip = math.floor((now_s - due_s) / period_s)
+                self.summary.skipped_cycles += skip
+                k += skip
+                if k >= settings.cycles:
+                    break
+                due_s = start_s + k * period_s
+            self._cycle(k, due_s, now_s, estimator)
+            k += 1
+
+    def _wait_first_fix(self, estimator: PoseEstimator) -> None:
+        """Read STATE until it carries a position fix; the loop needs absolute positions."""
+        deadline_s = time.monotonic() + self.settings.first_fix_timeout_s
+        while estimator.update(self.robot.read_state()) is None:
+            if time.monotonic() > deadline_s:
+                raise LinkError(
+                    f"port {self.robot.port!r}: no position fix (STATE flags bit3) within "
+                    f"{self.settings.first_fix_timeout_s:g} s; the MAC loop needs the absolute "
+                    "position"
+                )
+            time.sleep(self.settings.period_s / 10.0)
+
+    def _cycle(self, k: int, due_s: float, start_s: float, estimator: PoseEstimator) -> None:
+        """Cycle ``k``: STATE, controller, SET_WHEELS, log row, accounting."""
+        summary = self.summary
+        settings = self.settings
+        period_s = settings.period_s
+        lateness_s = start_s - due_s
+        summary.cycles += 1
+        summary.lateness_s.append(lateness_s)
+        t_s = k * period_s
+        row: dict[str, Any] = dict.fromkeys(CYCLE_FIELDS)
+        row.update(k=k, t_s=t_s, lateness_s=lateness_s)
+        try:
+            state = self.robot.read_state()
+        except NoReplyError:
+            summary.missed_states += 1
+            self._finish_row(row, "no state", start_s, due_s)
+            self._check_robot_alive()
+            return
+        if state.motor_fault:
+            raise RobotFault(
+                f"port {self.robot.port!r}: the robot reports a motor fault (STATE flags bit1)"
+            )
+        summary.watchdog_trips += state.watchdog_tripped
+        estimate = estimator.update(state)
+        assert estimate is not None, "the estimator has had its first fix"
+        summary.fix_cycles += estimate.from_fix
+        sigma = self.controller.sigma
+        reference = self.path.pose(
+            np.array([t_s, t_s + (sigma - 1) * period_s, t_s + sigma * period_s])
+        )
+        pose = np.array([estimate.x_m, estimate.y_m, estimate.yaw_rad])
+        v_m_s, w_rad_s = (float(u) for u in self.controller.step(pose, reference[1], reference[2]))
+        self._record_pose(row, state.robot_time_s, estimate, reference[0], t_s)
+        left_rad_s, right_rad_s, saturated = self._wheel_command(v_m_s, w_rad_s)
+        summary.saturated_cycles += saturated
+        row.update(
+            v_m_s=v_m_s,
+            w_rad_s=w_rad_s,
+            left_rad_s=left_rad_s,
+            right_rad_s=right_rad_s,
+            saturated=saturated,
+        )
+        try:
+            status = self.robot.set_wheel_speeds(left_rad_s, right_rad_s)
+        except NoReplyError:
+            summary.missed_acks += 1
+            self._finish_row(row, "no ack", start_s, due_s)
+            self._check_robot_alive()
+            return
+        row["ack"] = int(status)
+        self._finish_row(row, "ok", start_s, due_s)
+        self._account_ack(status)
+
+    def _wheel_command(self, v_m_s: float, w_rad_s: float) -> tuple[float, float, bool]:
+        """Wheel speeds for ``(v, w)`` within the robot's limit; CommandError if not finite."""
+        if not (math.isfinite(v_m_s) and math.isfinite(w_rad_s)):
+            raise CommandError(
+                f"the controller gave (v, w) = ({v_m_s!r}, {w_rad_s!r}); expected finite "
+                "numbers (the robot was sent STOP)"
+            )
+        info = self.robot.info
+        left_rad_s, right_rad_s = wheel_speeds(
+            v_m_s, w_rad_s, info.wheel_radius_m, info.axle_length_m
+        )
+        return limit_wheel_speeds(left_rad_s, right_rad_s, self.robot.wheel_speed_limit_rad_s)
+
+    def _record_pose(
+        self,
+        row: dict[str, Any],
+        robot_time_s: float,
+        estimate: PoseEstimate,
+        reference: NDArray[np.float64],
+        t_s: float,
+    ) -> None:
+        error_m = math.hypot(estimate.x_m - reference[0], estimate.y_m - reference[1])
+        self.summary.position_errors_m.append(error_m)
+        if t_s >= self.settings.settle_time_s:
+            self.summary.settled_errors_m.append(error_m)
+        row.update(
+            robot_time_s=robot_time_s,
+            x_m=estimate.x_m,
+            y_m=estimate.y_m,
+            yaw_rad=estimate.yaw_rad,
+            from_fix=estimate.from_fix,
+            x_ref_m=float(reference[0]),
+            y_ref_m=float(reference[1]),
+            yaw_ref_rad=float(reference[2]),
+        )
+
+    def _finish_row(self, row: dict[str, Any], event: str, start_s: float, due_s: float) -> None:
+        end_s = time.monotonic()
+        row.update(event=event, work_s=end_s - start_s)
+        if end_s > due_s + self.settings.period_s:
+            self.summary.late_cycles += 1
+        if self.log is not None:
+            self.log.write(row)
+
+    def _account_ack(self, status: AckStatus) -> None:
+        if status == AckStatus.CLIPPED:
+            self.summary.clipped_acks += 1
+        if status == AckStatus.MOTORS_DISABLED:
+            self._disabled_acks += 1
+            if self._disabled_acks >= _DISABLED_ACKS_LIMIT:
+                raise RobotFault(
+                    f"port {self.robot.port!r}: the robot kept its motors disabled (ACK status 2) "
+                    f"for {_DISABLED_ACKS_LIMIT} cycles"
+                )
+        else:
+            self._disabled_acks = 0
+
+    def _check_robot_alive(self) -> None:
+        """LinkError when no valid reply came for ``robot_gone_periods`` periods."""
+        settings = self.settings
+        silent_s = time.monotonic() - (self.robot.last_reply_s or 0.0)
+        limit_s = settings.robot_gone_periods * settings.period_s
+        if silent_s > limit_s:
+            raise LinkError(
+                f"port {self.robot.port!r}: the robot gave no valid reply for {silent_s:.2f} s "
+                f"(limit {settings.robot_gone_periods:g} periods of {settings.period_s:g} s)"
+            )

@@ -1,0 +1,131 @@
+"""The closed-loop simulator of SCENARIOS.md.
+
+At each sample ``k``: the sensors measure the true pose (with the noise of ``[sensors]``), the
+controller computes a command (timed), the plant applies the command that is due (after its
+input delay, within the robot's limits) over one period of seed eq. 6 with ``eta(t)``
+evaluated continuously. The errors are then measured on the true pose.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mactrack.config import Config
+from mactrack.metrics import compute_metrics
+from mactrack.paths import path_from_config
+from mactrack.plant import Plant
+from mactrack.skid import skid_from_config
+from mactrack.tracking import MacTracking, Tracker
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class SimResult:
+    """The time series of one run and its metrics.
+
+    Samples ``k = 0 .. N`` (``N + 1`` rows): ``t`` [s], ``state`` (true pose), ``measured``
+    (what the controller saw), ``reference`` (reference pose), ``eta`` (true skid). Commands
+    ``k = 0 .. N-1`` (``N`` rows): ``control`` (issued ``[v, w]``), ``applied`` (what the plant
+    ran), ``eta_used`` (the skid the controller assumed), ``status`` (how its computation
+    ended), ``step_time_us`` (its compute time).
+    """
+
+    label: str
+    config: Config
+    t: FloatArray
+    state: FloatArray
+    measured: FloatArray
+    reference: FloatArray
+    eta: FloatArray
+    control: FloatArray
+    applied: FloatArray
+    eta_used: FloatArray
+    status: NDArray[np.str_]
+    step_time_us: FloatArray
+    metrics: dict[str, object] = field(default_factory=dict)
+    #: Wall time of the whole run, plant and bookkeeping included [s].
+    wall_time_s: float = 0.0
+
+
+def simulate(config: Config, tracker: Tracker | None = None, label: str | None = None) -> SimResult:
+    """Runs the scenario of ``config`` with ``tracker`` (default: the MAC controller of the
+    configuration) and returns the time series and the metrics."""
+    started = time.perf_counter()
+    tracker = tracker if tracker is not None else MacTracking.from_config(config)
+    tracker.reset()
+    steps, period = config.steps, config.controller.T
+    t = np.arange(steps + 1) * period
+    path = path_from_config(config)
+    reference = path.pose(t)
+    skid = skid_from_config(config)
+    eta = skid.eta(t)
+    start = np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)])
+    plant = Plant(config, skid, start)
+    noise = _sensor_noise(config, steps + 1)
+
+    state = np.empty((steps + 1, 3))
+    measured = np.empty((steps + 1, 3))
+    control = np.empty((steps, 2))
+    applied = np.empty((steps, 2))
+    eta_used = np.empty(steps)
+    status = np.empty(steps, dtype=object)
+    step_time_ns = np.empty(steps)
+    clock = time.perf_counter_ns
+    for k in range(steps):
+        state[k] = plant.state
+        measured[k] = plant.state + noise[k]
+        told = float(eta[k]) if tracker.wants_eta else None
+        before = clock()
+        command = tracker.command(k, measured[k], told)
+        step_time_ns[k] = clock() - before
+        control[k] = command
+        status[k] = tracker.last_status
+        eta_used[k] = tracker.last_eta
+        applied[k] = plant.apply(k, command)
+    state[steps] = plant.state
+    measured[steps] = plant.state + noise[steps]
+
+    result = SimResult(
+        label=label or tracker.label,
+        config=config,
+        t=t,
+        state=state,
+        measured=measured,
+        reference=reference,
+        eta=eta,
+        control=control,
+        applied=applied,
+        eta_used=eta_used,
+        status=status.astype(str),
+        step_time_us=step_time_ns / 1000.0,
+    )
+    robot = config.robot
+    wheel = (
+        (robot.wheel_radius, robot.axle_length, robot.wheel_speed_max)
+        if robot.wheel_speed_max is not None
+        else None
+    )
+    result.metrics = compute_metrics(
+        t, state, reference, control, result.status, result.step_time_us,
+        period=period, settle_time=config.metrics.settle_time,
+        v_max=robot.v_max, w_max=robot.w_max, wheel_limit=wheel,
+    )
+    result.wall_time_s = time.perf_counter() - started
+    return result
+
+
+def _sensor_noise(config: Config, samples: int) -> FloatArray:
+    """The measurement noise added to the true pose at each sample (zeros without sensors)."""
+    sensors = config.sensors
+    if sensors is None:
+        return np.zeros((samples, 3))
+    rng = np.random.default_rng(sensors.seed)
+    scale = np.array([sensors.position_noise, sensors.position_noise,
+                      math.radians(sensors.heading_noise_deg)])
+    return rng.standard_normal((samples, 3)) * scale

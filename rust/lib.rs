@@ -1,0 +1,46 @@
+//! # mactrack
+//!
+//! Model Algorithm Control (MAC) path tracking for a differential-drive robot whose
+//! nonholonomic constraint is violated by a skid velocity `eta` (seed eq. 5-6).
+//!
+//! - [`model`]: control-affine models with a disturbance (eq. 7, 26); the skidding unicycle of
+//!   eq. 6 is built in.
+//! - [`taylor`]: the Taylor-series ZOH discretization `Phi_T^M` (eq. 8-11) of any such model,
+//!   any order, with exact derivatives (Taylor-mode automatic differentiation, [`jet`], [`ring`]).
+//! - [`output`], [`relative_order`], [`mac`]: the controlled output, the relative order of
+//!   eq. 13 and the MAC law (eq. 20-25) with the skid entering the model (eq. 27-28).
+//! - [`estimator`], [`tracker`]: online skid estimation, and the law with its source of skid
+//!   (ignored, told, estimated).
+//! - [`bounds`], [`solve`]: admissible inputs and the bounded Gauss-Newton solve.
+//! - [`plant`]: the simulated robot (the continuous model integrated by RK4, or exactly).
+//! - [`trig`]: `sin_cos` for the hot path.
+//!
+//! The math is plain Rust; the Python bindings live in `python` behind the `python` feature.
+
+pub mod bounds;
+pub mod error;
+pub mod estimator;
+pub mod jet;
+pub mod mac;
+pub mod model;
+pub mod output;
+pub mod plant;
+pub mod relative_order;
+pub mod ring;
+pub mod solve;
+pub mod taylor;
+pub mod tracker;
+pub mod trig;
+
+#[cfg(feature = "python")]
+mod python;
+
+pub use bounds::{InputBounds, WheelLimit};
+pub use error::Error;
+pub use estimator::{EstimatorSettings, SkidEstimate, SkidEstimator};
+pub use mac::{MacLaw, MacSettings, MacStep, Prediction, ReferenceForm, SkidForecast};
+pub use model::{ControlAffineModel, SkidAugmentedUnicycle, SkiddingUnicycle};
+pub use output::OutputMap;
+pub use solve::{SolveReport, SolveStatus, SolverSettings};
+pub use taylor::{taylor_map, taylor_step, MAX_ORDER};
+pub use tracker::{MacTracker, SkidRate, SkidSource, TrackerStep};

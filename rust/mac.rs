@@ -1,0 +1,484 @@
+//! The MAC law of seed §4: prediction (eq. 20), reference trajectory (eq. 21) and the solve of
+//! eq. 22-25 for the input, `u(k) = Psi_0(x_m(k), zeta)`, on the unicycle of eq. 6 with the
+//! skid velocity entering the model when known (eq. 27-28).
+//!
+//! One call of [`MacLaw::step`] at sample `k` with relative order `sigma = d + 1`:
+//! 1. the model state `x_m(k)`: the measured pose ([`Prediction::Measured`]), or the seed's
+//!    online simulation `x_m(k+1) = Phi(x_m(k), u(k))` ([`Prediction::OpenLoop`]);
+//! 2. `xbar`: `x_m(k)` run through `Phi` over the `d` commands already sent (eq. 14);
+//! 3. eq. 20: `yhat(k+sigma-1) = y(k) + h(xbar) - h(x_m(k))`;
+//! 4. the reference outputs at `(k+sigma-1)T` and `(k+sigma)T`, with the heading shifted by the
+//!    crab angle `asin(eta / v_r)` when `crab` is on (eta forecast for each of the two samples):
+//!    under skid, H stays on the path only if the robot points that much to the side the skid
+//!    comes from;
+//! 5. eq. 21: `y_d = y_sp(k+sigma) + epsilon (yhat(k+sigma-1) - anchor)`, where the anchor is
+//!    `y_sp(k+sigma-1)` in the tracking form (the gap to the moving reference shrinks by
+//!    `epsilon` per step) or `y_sp(k+sigma)` in the seed's set-point form
+//!    (`y_d = (1 - epsilon) y_sp + epsilon yhat`);
+//! 6. eq. 22-24: `u(k)` minimises `|W (h(Phi(xbar, u)) + y(k) - h(x_m(k)) - y_d)|^2` over the
+//!    admissible inputs, warm-started at the previous command extrapolated by its last change.
+//!
+//! The hot path allocates nothing: the delay queue is allocated once, at construction.
+
+use crate::bounds::InputBounds;
+use crate::error::{check_finite, check_range, Error};
+use crate::model::SkiddingUnicycle;
+use crate::output::{OutputMap, wrap_angle};
+use crate::relative_order::{rank, relative_order};
+use crate::ring::{Dual, Ring};
+use crate::solve::{solve_bounded_least_squares, Linearization, SolveReport, SolveStatus, SolverSettings};
+use crate::taylor::{check_period, taylor_map_of_order, TaylorMapFn};
+
+/// The largest input delay, in samples, the law accepts.
+pub const MAX_DELAY_STEPS: usize = 50;
+
+/// The largest crab angle the reference asks for: `|eta| / v_r` is limited to `sin` of it.
+pub const MAX_CRAB_ANGLE: f64 = core::f64::consts::FRAC_PI_3;
+
+/// Which form of the reference trajectory of eq. 21.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReferenceForm {
+    /// `y_d = y_sp(k+sigma) + epsilon (yhat(k+sigma-1) - y_sp(k+sigma-1))`: for a moving
+    /// reference, the gap shrinks by `epsilon` per step.
+    Tracking,
+    /// `y_d = (1 - epsilon) y_sp(k+sigma) + epsilon yhat(k+sigma-1)`: eq. 21 as written.
+    Setpoint,
+}
+
+/// Where the model state `x_m(k)` of eq. 20 comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prediction {
+    /// `x_m(k)` is the measured (or estimated) pose: the output correction of eq. 20 is zero.
+    Measured,
+    /// `x_m(k+1) = Phi(x_m(k), u(k))`, simulated online from the first measured pose, as in the
+    /// seed; eq. 20 adds the measured output error `y(k) - h(x_m(k))`.
+    OpenLoop,
+}
+
+/// Settings of the law, validated once by [`MacLaw::new`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MacSettings {
+    /// Sampling period `T` [s]. Default 0.1.
+    pub period: f64,
+    /// Truncation order `M` of the Taylor map (eq. 8). Default 3.
+    pub order: usize,
+    /// Filter parameter of eq. 21, `0 <= epsilon < 1`. Default 0.5.
+    pub epsilon: f64,
+    /// The controlled output. Default the point C at `c = 0.1` m.
+    pub output: OutputMap,
+    /// Form of eq. 21. Default [`ReferenceForm::Tracking`].
+    pub reference: ReferenceForm,
+    /// Source of `x_m(k)`. Default [`Prediction::Measured`].
+    pub prediction: Prediction,
+    /// Shift the reference heading by the crab angle under skid. Default on.
+    pub crab: bool,
+    /// Input delay `d` [samples]; `sigma = d + 1`. Default 0.
+    pub delay_steps: usize,
+    /// Admissible inputs. Default `|v| <= 1 m/s`, `|w| <= 3 rad/s`.
+    pub bounds: InputBounds,
+    /// Settings of the solve.
+    pub solver: SolverSettings,
+}
+
+impl Default for MacSettings {
+    fn default() -> Self {
+        Self {
+            period: 0.1,
+            order: 3,
+            epsilon: 0.5,
+            output: OutputMap::Point { c: 0.1 },
+            reference: ReferenceForm::Tracking,
+            prediction: Prediction::Measured,
+            crab: true,
+            delay_steps: 0,
+            bounds: InputBounds::new(1.0, 3.0, None).expect("default bounds are valid"),
+            solver: SolverSettings::default(),
+        }
+    }
+}
+
+/// The skid velocity the model uses over the coming steps: `eta` at the current sample and its
+/// rate, so step `j` (starting at `(k+j)T`) uses the mean `eta + eta_rate (j + 1/2) T` (eq. 27).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SkidForecast {
+    /// `eta(k)` [m/s].
+    pub eta: f64,
+    /// `d eta / dt` [m/s^2]; zero when `eta` is held, as in eq. 27.
+    pub eta_rate: f64,
+}
+
+impl SkidForecast {
+    /// `eta` held over every step.
+    pub fn held(eta: f64) -> Self {
+        Self { eta, eta_rate: 0.0 }
+    }
+
+    /// The mean over step `step` (from `(k+step)T` to `(k+step+1)T`).
+    #[inline]
+    fn over_step(&self, step: usize, period: f64) -> f64 {
+        self.eta + self.eta_rate * (step as f64 + 0.5) * period
+    }
+
+    /// The value at sample `k + steps`.
+    #[inline]
+    fn at_sample(&self, steps: usize, period: f64) -> f64 {
+        self.eta + self.eta_rate * steps as f64 * period
+    }
+
+    fn is_zero(&self) -> bool {
+        self.eta == 0.0 && self.eta_rate == 0.0
+    }
+}
+
+/// The result of one step of the law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MacStep {
+    /// The command `u(k) = [v, w]` issued now; always finite and admissible.
+    pub control: [f64; 2],
+    /// The command the plant applies during this period: `u(k - d)`.
+    pub applied: [f64; 2],
+    /// How the solve went.
+    pub report: SolveReport,
+}
+
+/// The MAC controller of seed §4 for the unicycle of eq. 6.
+#[derive(Clone, Debug)]
+pub struct MacLaw {
+    settings: MacSettings,
+    sigma: usize,
+    phi: TaylorMapFn<SkiddingUnicycle, f64, 3, 2>,
+    phi_du: TaylorMapFn<SkiddingUnicycle, Dual<2>, 3, 2>,
+    /// The `d` commands sent but not yet applied; `queue[(head + j) % d]` is the `j`-th oldest.
+    queue: Vec<[f64; 2]>,
+    head: usize,
+    model_state: Option<[f64; 3]>,
+    /// The last two commands, newest first, for the warm start.
+    previous: [[f64; 2]; 2],
+    /// The last step's `reference_next` and the crab angle it was given.
+    previous_reference: Option<([f64; 3], f64)>,
+}
+
+impl MacLaw {
+    /// A law with validated settings; finds `sigma` from eq. 13 and checks that eq. 18 is
+    /// locally solvable for the input.
+    pub fn new(settings: MacSettings) -> Result<Self, Error> {
+        check_period(settings.period)?;
+        check_range("epsilon", settings.epsilon, "0 <= epsilon < 1", |e| (0.0..1.0).contains(&e))?;
+        if settings.delay_steps > MAX_DELAY_STEPS {
+            return Err(Error::OutOfRange {
+                name: "delay_steps",
+                value: settings.delay_steps as f64,
+                expected: "an integer 0 <= delay_steps <= 50",
+            });
+        }
+        match settings.output {
+            OutputMap::Point { c } => {
+                OutputMap::point(c)?;
+            }
+            OutputMap::Pose { weights } => {
+                OutputMap::pose(weights)?;
+            }
+        }
+        check_solver(&settings.solver)?;
+        let phi = taylor_map_of_order(settings.order)?;
+        let phi_du = taylor_map_of_order(settings.order)?;
+        let nominal_input = [0.5 * settings.bounds.v_max(), 0.0];
+        let found = relative_order(
+            &settings.output,
+            settings.order,
+            settings.period,
+            settings.delay_steps,
+            &[0.0; 3],
+            &nominal_input,
+        )?;
+        let sigma = match found {
+            Some((sigma, markov)) if sigma == settings.delay_steps + 1 && rank(&markov) == 2 => sigma,
+            _ => {
+                return Err(Error::Inconsistent {
+                    name: "output",
+                    reason: "the input does not reach the output one step after the delay \
+                             with full rank (eq. 13, 18)"
+                        .into(),
+                })
+            }
+        };
+        Ok(Self {
+            settings,
+            sigma,
+            phi,
+            phi_du,
+            queue: vec![[0.0, 0.0]; settings.delay_steps],
+            head: 0,
+            model_state: None,
+            previous: [[0.0; 2]; 2],
+            previous_reference: None,
+        })
+    }
+
+    /// The validated settings.
+    pub fn settings(&self) -> &MacSettings {
+        &self.settings
+    }
+
+    /// The relative order `sigma` of eq. 13, `delay_steps + 1`.
+    pub fn sigma(&self) -> usize {
+        self.sigma
+    }
+
+    /// Forgets the queued commands, the online model state and the warm start.
+    pub fn reset(&mut self) {
+        self.queue.iter_mut().for_each(|q| *q = [0.0, 0.0]);
+        self.head = 0;
+        self.model_state = None;
+        self.previous = [[0.0; 2]; 2];
+        self.previous_reference = None;
+    }
+
+    /// One control step at sample `k` (module docs, steps 1-6).
+    ///
+    /// `pose` is the measured `[x, y, th]`; `reference_now` and `reference_next` are the
+    /// reference poses at `(k+sigma-1)T` and `(k+sigma)T`; `skid` the skid velocity the model
+    /// uses. Non-finite arguments are an error; the command is always finite and admissible.
+    pub fn step(
+        &mut self,
+        pose: &[f64; 3],
+        reference_now: &[f64; 3],
+        reference_next: &[f64; 3],
+        skid: SkidForecast,
+    ) -> Result<MacStep, Error> {
+        check_finite("pose", pose)?;
+        check_finite("reference_now", reference_now)?;
+        check_finite("reference_next", reference_next)?;
+        check_finite("eta", &[skid.eta, skid.eta_rate])?;
+        let s = &self.settings;
+        let (period, output, d) = (s.period, s.output, s.delay_steps);
+
+        // 1-2. model state and its run over the queued commands (eq. 14)
+        let model_state = match s.prediction {
+            Prediction::Measured => *pose,
+            Prediction::OpenLoop => *self.model_state.get_or_insert(*pose),
+        };
+        let mut xbar = model_state;
+        for j in 0..d {
+            let queued = self.queue[(self.head + j) % d];
+            xbar = (self.phi)(&SkiddingUnicycle, &xbar, &queued, skid.over_step(j, period), period);
+        }
+
+        // 3. eq. 20 (the correction y(k) - h(x_m(k)) vanishes when x_m(k) is the measurement)
+        let correction = match s.prediction {
+            Prediction::Measured => [0.0; 3],
+            Prediction::OpenLoop => output.difference(&output.eval(pose), &output.eval(&model_state)),
+        };
+        let yhat_prev = add(&output.eval(&xbar), &correction);
+
+        // 4. reference outputs, crab-consistent when asked: the angle at (k+sigma)T from the
+        // skid forecast for that sample; the one at (k+sigma-1)T is the angle the previous
+        // step gave the same reference pose, so consecutive steps aim at the same points.
+        let sigma = self.sigma;
+        let (crab_now, crab_next) = if s.crab && !skid.is_zero() {
+            let next = crab_angle(skid.at_sample(sigma, period), reference_now, reference_next, period);
+            let now = match self.previous_reference {
+                Some((pose, angle)) if pose == *reference_now => angle,
+                _ => crab_angle(skid.at_sample(sigma - 1, period), reference_now, reference_next, period),
+            };
+            (now, next)
+        } else {
+            (0.0, 0.0)
+        };
+        self.previous_reference = Some((*reference_next, crab_next));
+        let y_sp_now = output.eval(&turned(reference_now, crab_now));
+        let y_sp_next = output.eval(&turned(reference_next, crab_next));
+        let eta_acting = skid.over_step(d, period);
+
+        // 5. eq. 21
+        let anchor = match s.reference {
+            ReferenceForm::Tracking => y_sp_now,
+            ReferenceForm::Setpoint => y_sp_next,
+        };
+        let gap = output.difference(&yhat_prev, &anchor);
+        let desired: [f64; 3] = core::array::from_fn(|i| y_sp_next[i] + s.epsilon * gap[i]);
+
+        // 6. eq. 24: h(Phi(xbar, u)) = zeta with zeta = y_d - (y(k) - h(x_m(k)))
+        let zeta: [f64; 3] = core::array::from_fn(|i| desired[i] - correction[i]);
+        let weights = output.weights();
+        let phi_du = self.phi_du;
+        let xbar_dual = xbar.map(Dual::constant);
+        let eta_dual = Dual::constant(eta_acting);
+        let linearize = |u: &[f64; 2]| {
+            let u_dual = [Dual::variable(u[0], 0), Dual::variable(u[1], 1)];
+            let y = output.eval(&phi_du(&SkiddingUnicycle, &xbar_dual, &u_dual, eta_dual, period));
+            let miss = output.difference(&y.map(|yi| yi.re), &zeta);
+            Linearization {
+                residual: core::array::from_fn(|i| weights[i] * miss[i]),
+                jacobian: core::array::from_fn(|i| y[i].eps.map(|e| weights[i] * e)),
+            }
+        };
+        // warm start: the previous command extrapolated by its last change
+        let warm_start: [f64; 2] =
+            core::array::from_fn(|i| 2.0 * self.previous[0][i] - self.previous[1][i]);
+        let (solution, report) = solve_bounded_least_squares(linearize, warm_start, &s.bounds, &s.solver);
+        let control = match report.status {
+            SolveStatus::Converged | SolveStatus::IterationCap => solution,
+            SolveStatus::Singular | SolveStatus::NonFinite => [0.0, 0.0],
+        };
+
+        // bookkeeping: the queue, the online model, the warm start
+        let applied = if d == 0 {
+            control
+        } else {
+            let oldest = self.queue[self.head];
+            self.queue[self.head] = control;
+            self.head = (self.head + 1) % d;
+            oldest
+        };
+        if s.prediction == Prediction::OpenLoop {
+            let eta_now = skid.over_step(0, period);
+            self.model_state = Some((self.phi)(&SkiddingUnicycle, &model_state, &applied, eta_now, period));
+        }
+        self.previous = [control, self.previous[0]];
+        Ok(MacStep { control, applied, report })
+    }
+
+    /// The commands sent but not yet applied, oldest first (`d` of them).
+    pub fn queued_commands(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        let d = self.queue.len();
+        (0..d).map(move |j| self.queue[(self.head + j) % d])
+    }
+}
+
+fn check_solver(solver: &SolverSettings) -> Result<(), Error> {
+    if solver.max_iterations == 0 || solver.max_iterations > 1000 {
+        return Err(Error::OutOfRange {
+            name: "max_iterations",
+            value: solver.max_iterations as f64,
+            expected: "an integer 1 <= max_iterations <= 1000",
+        });
+    }
+    check_range("step_tolerance", solver.step_tolerance, "step_tolerance > 0", |t| t > 0.0)?;
+    check_range("residual_tolerance", solver.residual_tolerance, "residual_tolerance >= 0", |t| {
+        t >= 0.0
+    })?;
+    check_range("singular_tolerance", solver.singular_tolerance, "singular_tolerance >= 0", |t| {
+        t >= 0.0
+    })
+}
+
+/// The crab angle that keeps H on a path run at `v_r` under skid `eta`: with the body-frame
+/// velocity of H `(v, -eta)` along the path tangent, `sin(angle) = eta / v_r`. `v_r` is the
+/// reference speed between the two reference poses; `|eta| / v_r` is limited to
+/// `sin(MAX_CRAB_ANGLE)`, and a standing reference gets no crab.
+pub fn crab_angle(eta: f64, reference_now: &[f64; 3], reference_next: &[f64; 3], period: f64) -> f64 {
+    let v_r = (reference_next[0] - reference_now[0]).hypot(reference_next[1] - reference_now[1]) / period;
+    if v_r <= 1e-9 {
+        return 0.0;
+    }
+    let limit = MAX_CRAB_ANGLE.sin();
+    (eta / v_r).clamp(-limit, limit).asin()
+}
+
+#[inline]
+fn turned(pose: &[f64; 3], angle: f64) -> [f64; 3] {
+    [pose[0], pose[1], wrap_angle(pose[2] + angle)]
+}
+
+#[inline]
+fn add(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    core::array::from_fn(|i| a[i] + b[i])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::exact_unicycle_step;
+    use crate::taylor::taylor_step;
+
+    fn straight_reference(k: usize, speed: f64, period: f64) -> [f64; 3] {
+        let s = speed * k as f64 * period;
+        [s * 0.6, s * 0.8, 0.8f64.atan2(0.6)]
+    }
+
+    #[test]
+    fn nominal_point_error_shrinks_by_epsilon_each_step() {
+        let settings = MacSettings { epsilon: 0.6, ..Default::default() };
+        let mut law = MacLaw::new(settings).unwrap();
+        let output = settings.output;
+        let mut x = [0.01, -0.008, 0.9];
+        let mut previous_error: Option<f64> = None;
+        for k in 0..30 {
+            let (r0, r1) = (straight_reference(k, 0.3, 0.1), straight_reference(k + 1, 0.3, 0.1));
+            let y = output.eval(&x);
+            let sp = output.eval(&turned(&r0, 0.0));
+            let error = (y[0] - sp[0]).hypot(y[1] - sp[1]);
+            if let Some(e) = previous_error {
+                assert!((error - 0.6 * e).abs() < 1e-12 + 1e-9 * e, "step {k}: {error} vs {}", 0.6 * e);
+            }
+            previous_error = Some(error);
+            let step = law.step(&x, &r0, &r1, SkidForecast::default()).unwrap();
+            assert_eq!(step.report.status, SolveStatus::Converged);
+            x = taylor_step(&SkiddingUnicycle, &x, &step.control, 0.0, 0.1, 3).unwrap();
+        }
+    }
+
+    #[test]
+    fn known_constant_skid_with_crab_holds_h_on_a_straight_path() {
+        let mut law = MacLaw::new(MacSettings::default()).unwrap();
+        let eta = 0.06;
+        let mut x = [0.0, 0.0, 0.9];
+        let mut worst_late = 0.0f64;
+        for k in 0..200 {
+            let (r0, r1) = (straight_reference(k, 0.3, 0.1), straight_reference(k + 1, 0.3, 0.1));
+            let step = law.step(&x, &r0, &r1, SkidForecast::held(eta)).unwrap();
+            x = exact_unicycle_step(&x, &step.control, eta, 0.1);
+            if k > 100 {
+                let r = straight_reference(k + 1, 0.3, 0.1);
+                worst_late = worst_late.max((x[0] - r[0]).hypot(x[1] - r[1]));
+            }
+        }
+        // the exact plant differs from the order-3 map only by truncation
+        assert!(worst_late < 1e-5, "H error {worst_late}");
+    }
+
+    #[test]
+    fn delayed_plant_is_tracked_when_the_law_knows_the_delay() {
+        let settings = MacSettings { delay_steps: 2, ..Default::default() };
+        let mut law = MacLaw::new(settings).unwrap();
+        assert_eq!(law.sigma(), 3);
+        let mut x = [0.02, 0.0, 0.9];
+        let mut last_error = 0.0;
+        for k in 0..150 {
+            let r0 = straight_reference(k + 2, 0.3, 0.1);
+            let r1 = straight_reference(k + 3, 0.3, 0.1);
+            let step = law.step(&x, &r0, &r1, SkidForecast::default()).unwrap();
+            x = exact_unicycle_step(&x, &step.applied, 0.0, 0.1);
+            let r = straight_reference(k + 1, 0.3, 0.1);
+            last_error = (x[0] - r[0]).hypot(x[1] - r[1]);
+        }
+        assert!(last_error < 1e-5, "H error {last_error}");
+    }
+
+    #[test]
+    fn commands_stay_admissible_for_a_far_reference() {
+        let mut law = MacLaw::new(MacSettings::default()).unwrap();
+        let step = law.step(&[0.0; 3], &[5.0, 5.0, 0.0], &[5.1, 5.0, 0.0], SkidForecast::default()).unwrap();
+        assert!(step.control[0].abs() <= 1.0 && step.control[1].abs() <= 3.0);
+        assert!(step.control.iter().all(|u| u.is_finite()));
+    }
+
+    #[test]
+    fn invalid_settings_and_arguments_are_named() {
+        let e = MacLaw::new(MacSettings { epsilon: 1.0, ..Default::default() }).unwrap_err();
+        assert!(e.to_string().starts_with("epsilon = 1"));
+        let e = MacLaw::new(MacSettings { order: 0, ..Default::default() }).unwrap_err();
+        assert!(e.to_string().starts_with("order = 0"));
+        let mut law = MacLaw::new(MacSettings::default()).unwrap();
+        let e = law.step(&[0.0, f64::NAN, 0.0], &[0.0; 3], &[0.0; 3], SkidForecast::default()).unwrap_err();
+        assert_eq!(e.to_string(), "pose[1] = NaN: expected a finite number");
+    }
+
+    #[test]
+    fn crab_angle_points_into_the_skid() {
+        let a = crab_angle(0.1, &[0.0, 0.0, 0.0], &[0.02, 0.0, 0.0], 0.1);
+        assert!((a - 0.5f64.asin()).abs() < 1e-12);
+        assert_eq!(crab_angle(0.1, &[1.0, 1.0, 0.0], &[1.0, 1.0, 0.0], 0.1), 0.0);
+    }
+}

@@ -1,0 +1,229 @@
+//! Continuous-time control-affine models with a disturbance (seed eq. 7, 26), and the two built
+//! in: the skidding unicycle of eq. 6 and its skid-augmented form used by the estimator.
+//!
+//! State layout, written down once: the unicycle state is `[x_H, y_H, theta]` (m, m, rad) of
+//! the axle midpoint H in the world frame (REP-103: yaw counter-clockwise from world x), the
+//! input is `[v, w]` (m/s, rad/s), and the disturbance `eta` (m/s) is the skid velocity of
+//! eq. 5: the lateral velocity of H, positive to the robot's right.
+
+use crate::ring::Ring;
+use crate::taylor::taylor_coefficients_by_jets;
+
+/// `xdot = f(x) + sum_i g_i(x) u_i + H(x) eta` (seed eq. 7 with the disturbance of eq. 26),
+/// with `N` states and `A` inputs.
+///
+/// The fields are generic over [`Ring`], so one definition gives values, exact Jacobians
+/// (dual numbers) and exact Taylor coefficients (jets).
+pub trait ControlAffineModel<const N: usize, const A: usize> {
+    /// The drift `f(x)` of eq. 7.
+    fn drift<R: Ring>(&self, x: &[R; N]) -> [R; N];
+
+    /// The input fields `g_1(x) .. g_A(x)` of eq. 7, one array per input.
+    fn input_fields<R: Ring>(&self, x: &[R; N]) -> [[R; N]; A];
+
+    /// The disturbance field `H(x)` of eq. 26.
+    fn disturbance_field<R: Ring>(&self, x: &[R; N]) -> [R; N];
+
+    /// `f(x)`, `g_i(x)` and `H(x)` together; a model overrides this to share work between them.
+    #[inline]
+    fn fields<R: Ring>(&self, x: &[R; N]) -> Fields<R, N, A> {
+        Fields {
+            drift: self.drift(x),
+            inputs: self.input_fields(x),
+            disturbance: self.disturbance_field(x),
+        }
+    }
+
+    /// The right-hand side `f(x) + sum_i g_i(x) u_i + H(x) eta` of eq. 7 / 26.
+    #[inline]
+    fn vector_field<R: Ring>(&self, x: &[R; N], u: &[R; A], eta: R) -> [R; N] {
+        self.fields(x).combine(u, eta)
+    }
+
+    /// The Taylor coefficients `x_l = A^[l](x, u) / l!`, `l = 0 .. K-1`, of the flow under
+    /// zero-order hold on `u` and `eta` (eq. 9). The default evaluates the recursion of eq. 9
+    /// exactly with jets ([`taylor_coefficients_by_jets`]); a model whose Lie derivatives have a
+    /// closed form may return that instead.
+    #[inline]
+    fn taylor_coefficients<R: Ring, const K: usize>(
+        &self,
+        x: &[R; N],
+        u: &[R; A],
+        eta: R,
+    ) -> [[R; N]; K]
+    where
+        Self: Sized,
+    {
+        taylor_coefficients_by_jets::<Self, R, N, A, K>(self, x, u, eta)
+    }
+}
+
+/// The three parts of a control-affine field evaluated at one state.
+#[derive(Clone, Copy, Debug)]
+pub struct Fields<R: Ring, const N: usize, const A: usize> {
+    /// `f(x)`.
+    pub drift: [R; N],
+    /// `g_1(x) .. g_A(x)`.
+    pub inputs: [[R; N]; A],
+    /// `H(x)`.
+    pub disturbance: [R; N],
+}
+
+impl<R: Ring, const N: usize, const A: usize> Fields<R, N, A> {
+    /// `f + sum_i g_i u_i + H eta`.
+    #[inline]
+    pub fn combine(&self, u: &[R; A], eta: R) -> [R; N] {
+        core::array::from_fn(|i| {
+            let mut xdot = self.drift[i] + self.disturbance[i] * eta;
+            for (g, &ui) in self.inputs.iter().zip(u) {
+                xdot = xdot + g[i] * ui;
+            }
+            xdot
+        })
+    }
+}
+
+/// The differential-drive robot with skid, seed eq. 6:
+/// `xdot = v cos th + eta sin th`, `ydot = v sin th - eta cos th`, `thdot = w`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SkiddingUnicycle;
+
+impl ControlAffineModel<3, 2> for SkiddingUnicycle {
+    #[inline]
+    fn drift<R: Ring>(&self, _x: &[R; 3]) -> [R; 3] {
+        [R::zero(); 3]
+    }
+
+    #[inline]
+    fn input_fields<R: Ring>(&self, x: &[R; 3]) -> [[R; 3]; 2] {
+        let (s, c) = x[2].sin_cos();
+        [[c, s, R::zero()], [R::zero(), R::zero(), R::constant(1.0)]]
+    }
+
+    #[inline]
+    fn disturbance_field<R: Ring>(&self, x: &[R; 3]) -> [R; 3] {
+        let (s, c) = x[2].sin_cos();
+        [s, -c, R::zero()]
+    }
+
+    /// Eq. 6 with one `sin_cos` of the heading for all three parts.
+    #[inline]
+    fn fields<R: Ring>(&self, x: &[R; 3]) -> Fields<R, 3, 2> {
+        let (s, c) = x[2].sin_cos();
+        let (o, one) = (R::zero(), R::constant(1.0));
+        Fields { drift: [o; 3], inputs: [[c, s, o], [o, o, one]], disturbance: [s, -c, o] }
+    }
+
+    /// The closed form of eq. 9 for eq. 6. With `z = x_H + i y_H` and the heading turning at
+    /// the constant rate `w`, `zdot = (v - i eta) e^{i th}` and every time derivative multiplies
+    /// by `i w`: `A^[l]_z = (v - i eta) (i w)^{l-1} e^{i th}`, `A^[1]_th = w`, `A^[l]_th = 0`
+    /// for `l >= 2`. So `x_l = x_{l-1} (i w) / l` for the position, one `sin_cos` in all.
+    #[inline]
+    fn taylor_coefficients<R: Ring, const K: usize>(
+        &self,
+        x: &[R; 3],
+        u: &[R; 2],
+        eta: R,
+    ) -> [[R; 3]; K] {
+        let mut coefficients = [[R::zero(); 3]; K];
+        coefficients[0] = *x;
+        if K > 1 {
+            let (s, c) = x[2].sin_cos();
+            // the velocity of H, (v - i eta) e^{i th}, eq. 6
+            let (mut re, mut im) = (u[0] * c + eta * s, u[0] * s - eta * c);
+            coefficients[1] = [re, im, u[1]];
+            for (l, coefficient) in coefficients.iter_mut().enumerate().skip(2) {
+                let turn = u[1].scale(1.0 / l as f64);
+                (re, im) = (-(im * turn), re * turn);
+                *coefficient = [re, im, R::zero()];
+            }
+        }
+        coefficients
+    }
+}
+
+/// Eq. 6 with the skid velocity and its rate as states, `[x_H, y_H, theta, eta, eta_rate]`
+/// (m, m, rad, m/s, m/s^2): `etadot = eta_rate`, `eta_ratedot = 0` between samples. This is
+/// the process model of the skid estimator; its Taylor map is the same discretization (eq. 8-9)
+/// as the controller's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SkidAugmentedUnicycle;
+
+impl ControlAffineModel<5, 2> for SkidAugmentedUnicycle {
+    #[inline]
+    fn drift<R: Ring>(&self, x: &[R; 5]) -> [R; 5] {
+        let (s, c) = x[2].sin_cos();
+        [x[3] * s, -(x[3] * c), R::zero(), x[4], R::zero()]
+    }
+
+    #[inline]
+    fn input_fields<R: Ring>(&self, x: &[R; 5]) -> [[R; 5]; 2] {
+        let (s, c) = x[2].sin_cos();
+        let o = R::zero();
+        [[c, s, o, o, o], [o, o, R::constant(1.0), o, o]]
+    }
+
+    #[inline]
+    fn disturbance_field<R: Ring>(&self, _x: &[R; 5]) -> [R; 5] {
+        [R::zero(); 5]
+    }
+
+    #[inline]
+    fn fields<R: Ring>(&self, x: &[R; 5]) -> Fields<R, 5, 2> {
+        let (s, c) = x[2].sin_cos();
+        let (o, one) = (R::zero(), R::constant(1.0));
+        Fields {
+            drift: [x[3] * s, -(x[3] * c), o, x[4], o],
+            inputs: [[c, s, o, o, o], [o, o, one, o, o]],
+            disturbance: [o; 5],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A model that keeps the trait's provided `fields`, to check the specialised one.
+    struct GenericUnicycle;
+    impl ControlAffineModel<3, 2> for GenericUnicycle {
+        fn drift<R: Ring>(&self, x: &[R; 3]) -> [R; 3] {
+            SkiddingUnicycle.drift(x)
+        }
+        fn input_fields<R: Ring>(&self, x: &[R; 3]) -> [[R; 3]; 2] {
+            SkiddingUnicycle.input_fields(x)
+        }
+        fn disturbance_field<R: Ring>(&self, x: &[R; 3]) -> [R; 3] {
+            SkiddingUnicycle.disturbance_field(x)
+        }
+    }
+
+    #[test]
+    fn eq6_specialised_field_equals_the_control_affine_sum() {
+        let x = [0.3, -1.2, 2.1];
+        let u = [0.7, -0.4];
+        let fast = SkiddingUnicycle.vector_field(&x, &u, 0.05);
+        let generic = GenericUnicycle.vector_field(&x, &u, 0.05);
+        for i in 0..3 {
+            assert!((fast[i] - generic[i]).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn eq5_constraint_violation_equals_eta() {
+        // xdot sin th - ydot cos th = eta (eq. 5)
+        let th: f64 = 0.8;
+        let d = SkiddingUnicycle.vector_field(&[0.0, 0.0, th], &[0.5, 0.2], 0.07);
+        assert!((d[0] * th.sin() - d[1] * th.cos() - 0.07).abs() < 1e-15);
+    }
+
+    #[test]
+    fn augmented_model_reduces_to_eq6() {
+        let x5 = [0.3, -1.2, 2.1, 0.05, 0.0];
+        let d5 = SkidAugmentedUnicycle.vector_field(&x5, &[0.7, -0.4], 0.0);
+        let d3 = SkiddingUnicycle.vector_field(&[0.3, -1.2, 2.1], &[0.7, -0.4], 0.05);
+        for i in 0..3 {
+            assert!((d5[i] - d3[i]).abs() < 1e-15);
+        }
+    }
+}

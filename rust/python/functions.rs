@@ -1,0 +1,88 @@
+//! Free functions: the Taylor map of eq. 6, its exact solution, and one period of the plant.
+
+use numpy::PyArray1;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use super::convert::{floats, scalar, vector};
+use super::errors::to_py;
+use crate::model::SkiddingUnicycle;
+use crate::plant::{exact_unicycle_step, rk4_period};
+use crate::taylor::check_period;
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(taylor_step, m)?)?;
+    m.add_function(wrap_pyfunction!(exact_step, m)?)?;
+    m.add_function(wrap_pyfunction!(plant_step, m)?)?;
+    Ok(())
+}
+
+/// An integer order in 1..=MAX_ORDER, or a ValueError naming `order`.
+pub fn order_argument(order: i64) -> PyResult<usize> {
+    if (1..=crate::taylor::MAX_ORDER as i64).contains(&order) {
+        Ok(order as usize)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "order = {order}: expected an integer 1 <= order <= {}",
+            crate::taylor::MAX_ORDER
+        )))
+    }
+}
+
+/// Phi_T^M of seed eq. 6 (eq. 8-11): the state after one sampling period `T` [s] with
+/// `control = [v, w]` and the skid `eta` [m/s] held, Taylor series truncated at `order`.
+#[pyfunction]
+#[pyo3(signature = (state, control, eta, T, order))]
+#[allow(non_snake_case)]
+fn taylor_step<'py>(
+    py: Python<'py>,
+    state: &Bound<'py, PyAny>,
+    control: &Bound<'py, PyAny>,
+    eta: f64,
+    T: f64,
+    order: i64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let x = vector::<3>(state, "state")?;
+    let u = vector::<2>(control, "control")?;
+    let eta = scalar(eta, "eta")?;
+    let order = order_argument(order)?;
+    let next = crate::taylor::taylor_step(&SkiddingUnicycle, &x, &u, eta, T, order).map_err(to_py)?;
+    Ok(PyArray1::from_slice(py, &next))
+}
+
+/// The exact solution of seed eq. 6 over `T` [s] with `control = [v, w]` and `eta` constant.
+#[pyfunction]
+#[pyo3(signature = (state, control, eta, T))]
+#[allow(non_snake_case)]
+fn exact_step<'py>(
+    py: Python<'py>,
+    state: &Bound<'py, PyAny>,
+    control: &Bound<'py, PyAny>,
+    eta: f64,
+    T: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let x = vector::<3>(state, "state")?;
+    let u = vector::<2>(control, "control")?;
+    let eta = scalar(eta, "eta")?;
+    check_period(T).map_err(to_py)?;
+    Ok(PyArray1::from_slice(py, &exact_unicycle_step(&x, &u, eta, T)))
+}
+
+/// One sampling period `T` [s] of the simulated robot: seed eq. 6 integrated by RK4 over `n`
+/// substeps with `control` held, `eta_samples[j] = eta(t_k + j T / (2 n))`, `j = 0..2n`.
+#[pyfunction]
+#[pyo3(signature = (state, control, eta_samples, T))]
+#[allow(non_snake_case)]
+fn plant_step<'py>(
+    py: Python<'py>,
+    state: &Bound<'py, PyAny>,
+    control: &Bound<'py, PyAny>,
+    eta_samples: &Bound<'py, PyAny>,
+    T: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let x = vector::<3>(state, "state")?;
+    let u = vector::<2>(control, "control")?;
+    let samples = floats(eta_samples, "eta_samples")?;
+    let next = rk4_period(&SkiddingUnicycle, &x, &u, &samples, T).map_err(to_py)?;
+    Ok(PyArray1::from_slice(py, &next))
+}

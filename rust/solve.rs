@@ -1,0 +1,391 @@
+//! The solve of seed eq. 22/24: damped Gauss-Newton over the input polygon.
+//!
+//! For the square point output the Gauss-Newton step is the Newton step of eq. 24 (the
+//! Jacobian is invertible), for the pose output it is the Gauss-Newton step of the weighted
+//! least-squares problem eq. 22. The input bounds are part of each step: the linearised
+//! problem `min |r + J du|^2` is minimised exactly over the polygon of admissible inputs (a
+//! two-variable quadratic program, solved by checking the interior and every edge), so the
+//! bounds are handled inside the minimisation rather than by clipping afterwards. A
+//! backtracking line search on the true residual damps the step.
+//!
+//! Status is data: the solve returns what happened, its iterations and its residual, and never
+//! a non-finite input.
+
+use crate::bounds::InputBounds;
+
+/// Settings of the solve; the defaults suit the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings {
+    /// Largest number of Gauss-Newton iterations. Default 20.
+    pub max_iterations: u32,
+    /// The solve has converged when the error left after a step, estimated from the
+    /// contraction of the last two steps, is below `step_tolerance * (1 + |u|)` (input units,
+    /// m/s and rad/s). Default `1e-10`.
+    pub step_tolerance: f64,
+    /// The solve has converged when the residual norm is below this (output units). Default
+    /// `1e-14`.
+    pub residual_tolerance: f64,
+    /// The Jacobian counts as singular when `det(J^T J) <= singular_tolerance * trace(J^T J)^2`.
+    /// Default `1e-14`.
+    pub singular_tolerance: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 20,
+            step_tolerance: 1e-10,
+            residual_tolerance: 1e-14,
+            singular_tolerance: 1e-14,
+        }
+    }
+}
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolveStatus {
+    /// The step or the residual fell below its tolerance.
+    Converged,
+    /// `max_iterations` were used up, or the line search found no decrease.
+    IterationCap,
+    /// `J^T J` was singular: the output cannot be moved in some input direction.
+    Singular,
+    /// The residual or its Jacobian was NaN or infinite.
+    NonFinite,
+}
+
+impl SolveStatus {
+    /// The status as the lower-case name used by the Python API and the metrics.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolveStatus::Converged => "converged",
+            SolveStatus::IterationCap => "iteration_cap",
+            SolveStatus::Singular => "singular",
+            SolveStatus::NonFinite => "non_finite",
+        }
+    }
+}
+
+/// What a solve reports beside its answer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveReport {
+    /// How it ended.
+    pub status: SolveStatus,
+    /// Gauss-Newton iterations used.
+    pub iterations: u32,
+    /// Norm of the weighted residual at the answer (infinite if it was not finite).
+    pub residual: f64,
+}
+
+/// The residual `r(u)` (up to three weighted outputs; unused rows zero) and its Jacobian.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Linearization {
+    /// `r(u)`.
+    pub residual: [f64; 3],
+    /// `dr/du`, one row per output.
+    pub jacobian: [[f64; 2]; 3],
+}
+
+impl Linearization {
+    fn is_finite(&self) -> bool {
+        self.residual.iter().all(|r| r.is_finite())
+            && self.jacobian.iter().flatten().all(|j| j.is_finite())
+    }
+
+    fn cost(&self) -> f64 {
+        self.residual.iter().map(|r| r * r).sum()
+    }
+}
+
+/// Minimises `|r(u)|^2` over the admissible inputs, from `start` (the warm start).
+///
+/// Returns the input and the report. The input is always finite and admissible: on
+/// [`SolveStatus::NonFinite`] it is `[0, 0]`, otherwise the best iterate found.
+pub fn solve_bounded_least_squares(
+    mut linearize: impl FnMut(&[f64; 2]) -> Linearization,
+    start: [f64; 2],
+    bounds: &InputBounds,
+    settings: &SolverSettings,
+) -> ([f64; 2], SolveReport) {
+    let start = if start.iter().all(|s| s.is_finite()) { start } else { [0.0, 0.0] };
+    let mut u = project(&start, bounds);
+    let mut point = linearize(&u);
+    let report = |status, iterations, point: &Linearization| SolveReport {
+        status,
+        iterations,
+        residual: if point.is_finite() { point.cost().sqrt() } else { f64::INFINITY },
+    };
+    if !point.is_finite() {
+        return ([0.0, 0.0], report(SolveStatus::NonFinite, 0, &point));
+    }
+    let mut previous_step_norm = None;
+    for iteration in 1..=settings.max_iterations {
+        let cost = point.cost();
+        if cost.sqrt() <= settings.residual_tolerance {
+            return (u, report(SolveStatus::Converged, iteration - 1, &point));
+        }
+        let (hessian, gradient) = gauss_newton_model(&point, &u);
+        if is_singular(&hessian, settings.singular_tolerance) {
+            return (u, report(SolveStatus::Singular, iteration - 1, &point));
+        }
+        let target = minimize_on_polygon(&hessian, &gradient, bounds);
+        let step = [target[0] - u[0], target[1] - u[1]];
+        let step_norm = (step[0] * step[0] + step[1] * step[1]).sqrt();
+        if estimated_error(step_norm, previous_step_norm)
+            <= settings.step_tolerance * (1.0 + (u[0] * u[0] + u[1] * u[1]).sqrt())
+        {
+            return (target, report(SolveStatus::Converged, iteration, &point));
+        }
+        previous_step_norm = Some(step_norm);
+        // Damping only matters far from the answer; near it the cost is flat to rounding and a
+        // line search on it would stall, while the Gauss-Newton model is accurate.
+        let damped = step_norm > 1e-6 * (1.0 + (u[0] * u[0] + u[1] * u[1]).sqrt());
+        let accepted = if damped {
+            line_search(&mut linearize, &u, &step, cost)
+        } else {
+            Some((target, linearize(&target))).filter(|(_, next)| next.is_finite())
+        };
+        match accepted {
+            Some((accepted, next)) => {
+                u = accepted;
+                point = next;
+            }
+            None => return (u, report(SolveStatus::IterationCap, iteration, &point)),
+        }
+    }
+    (u, report(SolveStatus::IterationCap, settings.max_iterations, &point))
+}
+
+/// The error left after taking a step of length `step`. Once the iteration contracts fast
+/// (`rho = step / previous <= 0.1`, the Newton regime of a square problem) it is estimated as
+/// `step * rho / (1 - rho)`; otherwise (the first step, or the linear convergence of
+/// Gauss-Newton with a residual) it is taken as the step itself.
+fn estimated_error(step: f64, previous: Option<f64>) -> f64 {
+    match previous {
+        Some(previous) if step <= 0.1 * previous => {
+            let rho = step / previous;
+            step * rho / (1.0 - rho)
+        }
+        _ => step,
+    }
+}
+
+/// The Gauss-Newton model of `|r + J (u' - u)|^2` as `u'^T H u' / 2 + g^T u'` (up to a constant
+/// and a factor 2): `H = J^T J`, `g = J^T (r - J u)`.
+fn gauss_newton_model(point: &Linearization, u: &[f64; 2]) -> ([[f64; 2]; 2], [f64; 2]) {
+    let j = &point.jacobian;
+    let mut hessian = [[0.0; 2]; 2];
+    let mut gradient = [0.0; 2];
+    for (row, &r) in j.iter().zip(&point.residual) {
+        let shifted = r - row[0] * u[0] - row[1] * u[1];
+        for a in 0..2 {
+            gradient[a] += row[a] * shifted;
+            for b in 0..2 {
+                hessian[a][b] += row[a] * row[b];
+            }
+        }
+    }
+    (hessian, gradient)
+}
+
+fn is_singular(h: &[[f64; 2]; 2], tolerance: f64) -> bool {
+    let det = h[0][0] * h[1][1] - h[0][1] * h[1][0];
+    let trace = h[0][0] + h[1][1];
+    !(det > tolerance * trace * trace)
+}
+
+/// Halves the step until the true cost does not increase; `None` after 30 halvings.
+fn line_search(
+    linearize: &mut impl FnMut(&[f64; 2]) -> Linearization,
+    u: &[f64; 2],
+    step: &[f64; 2],
+    cost: f64,
+) -> Option<([f64; 2], Linearization)> {
+    let mut alpha = 1.0;
+    for _ in 0..30 {
+        let trial = [u[0] + alpha * step[0], u[1] + alpha * step[1]];
+        let point = linearize(&trial);
+        if point.is_finite() && point.cost() <= cost {
+            return Some((trial, point));
+        }
+        alpha *= 0.5;
+    }
+    None
+}
+
+/// The admissible input nearest to `u` (Euclidean projection onto the polygon).
+pub fn project(u: &[f64; 2], bounds: &InputBounds) -> [f64; 2] {
+    if bounds.contains(u, 0.0) {
+        return *u;
+    }
+    minimize_on_polygon(&[[1.0, 0.0], [0.0, 1.0]], &[-u[0], -u[1]], bounds)
+}
+
+/// Minimises `u^T H u / 2 + g^T u` over the polygon, `H` positive definite.
+///
+/// The minimiser is the unconstrained one if admissible; otherwise it lies on an edge, so each
+/// edge line is minimised over its admissible interval and the best point is kept.
+pub fn minimize_on_polygon(h: &[[f64; 2]; 2], g: &[f64; 2], bounds: &InputBounds) -> [f64; 2] {
+    let det = h[0][0] * h[1][1] - h[0][1] * h[1][0];
+    let free = [
+        (-h[1][1] * g[0] + h[0][1] * g[1]) / det,
+        (h[1][0] * g[0] - h[0][0] * g[1]) / det,
+    ];
+    let tolerance = 1e-12;
+    if bounds.contains(&free, tolerance) {
+        return free;
+    }
+    let objective = |u: &[f64; 2]| {
+        0.5 * (h[0][0] * u[0] * u[0] + 2.0 * h[0][1] * u[0] * u[1] + h[1][1] * u[1] * u[1])
+            + g[0] * u[0]
+            + g[1] * u[1]
+    };
+    let planes = bounds.planes();
+    let mut best = [0.0, 0.0];
+    let mut best_value = f64::INFINITY;
+    for (i, edge) in planes.iter().enumerate() {
+        let a = edge.normal;
+        let norm2 = a[0] * a[0] + a[1] * a[1];
+        let origin = [a[0] * edge.offset / norm2, a[1] * edge.offset / norm2];
+        let norm = norm2.sqrt();
+        let direction = [-a[1] / norm, a[0] / norm];
+        // the admissible interval of s along origin + s direction
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        let mut empty = false;
+        for (j, other) in planes.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            let rate = other.normal[0] * direction[0] + other.normal[1] * direction[1];
+            let slack = -other.violation(&origin);
+            if rate.abs() < 1e-15 {
+                empty |= slack < -tolerance;
+            } else if rate > 0.0 {
+                hi = hi.min(slack / rate);
+            } else {
+                lo = lo.max(slack / rate);
+            }
+        }
+        if empty || lo > hi {
+            continue;
+        }
+        let hd = [
+            h[0][0] * direction[0] + h[0][1] * direction[1],
+            h[1][0] * direction[0] + h[1][1] * direction[1],
+        ];
+        let curvature = direction[0] * hd[0] + direction[1] * hd[1];
+        let slope = direction[0] * (h[0][0] * origin[0] + h[0][1] * origin[1] + g[0])
+            + direction[1] * (h[1][0] * origin[0] + h[1][1] * origin[1] + g[1]);
+        let s = (-slope / curvature).clamp(lo, hi);
+        let candidate = [origin[0] + s * direction[0], origin[1] + s * direction[1]];
+        let value = objective(&candidate);
+        if value < best_value {
+            best_value = value;
+            best = candidate;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bounds::WheelLimit;
+
+    fn box_bounds() -> InputBounds {
+        InputBounds::new(1.0, 3.0, None).unwrap()
+    }
+
+    #[test]
+    fn linear_square_problem_is_solved_in_one_step() {
+        // r(u) = A u - b, A invertible, solution inside the bounds
+        let (a, b) = ([[2.0, 1.0], [0.5, 3.0]], [0.9, 1.2]);
+        let linearize = |u: &[f64; 2]| Linearization {
+            residual: [
+                a[0][0] * u[0] + a[0][1] * u[1] - b[0],
+                a[1][0] * u[0] + a[1][1] * u[1] - b[1],
+                0.0,
+            ],
+            jacobian: [a[0], a[1], [0.0, 0.0]],
+        };
+        let (u, report) =
+            solve_bounded_least_squares(linearize, [0.0, 0.0], &box_bounds(), &Default::default());
+        assert_eq!(report.status, SolveStatus::Converged);
+        assert!(report.iterations <= 2);
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        let exact = [(a[1][1] * b[0] - a[0][1] * b[1]) / det, (a[0][0] * b[1] - a[1][0] * b[0]) / det];
+        assert!((u[0] - exact[0]).abs() < 1e-14 && (u[1] - exact[1]).abs() < 1e-14);
+    }
+
+    #[test]
+    fn out_of_bounds_target_gives_the_constrained_minimiser() {
+        // minimise |u - (2, 0.5)|^2 over |v| <= 1, |w| <= 3: answer (1, 0.5)
+        let linearize = |u: &[f64; 2]| Linearization {
+            residual: [u[0] - 2.0, u[1] - 0.5, 0.0],
+            jacobian: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
+        };
+        let (u, report) =
+            solve_bounded_least_squares(linearize, [0.0, 0.0], &box_bounds(), &Default::default());
+        assert_eq!(report.status, SolveStatus::Converged);
+        assert!((u[0] - 1.0).abs() < 1e-15 && (u[1] - 0.5).abs() < 1e-12);
+        assert!((report.residual - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn constrained_minimiser_on_a_wheel_edge_is_optimal() {
+        let limit = WheelLimit { wheel_radius: 0.05, axle_length: 0.3, wheel_speed_max: 20.0 };
+        let bounds = InputBounds::new(1.0, 3.0, Some(limit)).unwrap();
+        let h = [[3.0, 0.4], [0.4, 0.5]];
+        let target = [0.9, 2.0];
+        let g = [-(h[0][0] * target[0] + h[0][1] * target[1]), -(h[1][0] * target[0] + h[1][1] * target[1])];
+        let u = minimize_on_polygon(&h, &g, &bounds);
+        assert!(bounds.contains(&u, 1e-12));
+        let objective = |u: &[f64; 2]| {
+            0.5 * (h[0][0] * u[0] * u[0] + 2.0 * h[0][1] * u[0] * u[1] + h[1][1] * u[1] * u[1])
+                + g[0] * u[0]
+                + g[1] * u[1]
+        };
+        // no admissible point on a fine grid does better
+        let best = objective(&u);
+        for i in -100..=100 {
+            for j in -100..=100 {
+                let p = [i as f64 / 100.0, 3.0 * j as f64 / 100.0];
+                if bounds.contains(&p, 0.0) {
+                    assert!(objective(&p) >= best - 1e-12, "{p:?} beats {u:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn singular_jacobian_is_reported() {
+        let linearize = |u: &[f64; 2]| Linearization {
+            residual: [u[0] + u[1] - 0.3, 2.0 * (u[0] + u[1]) - 0.6, 0.0],
+            jacobian: [[1.0, 1.0], [2.0, 2.0], [0.0, 0.0]],
+        };
+        let (u, report) =
+            solve_bounded_least_squares(linearize, [0.1, 0.1], &box_bounds(), &Default::default());
+        assert_eq!(report.status, SolveStatus::Singular);
+        assert!(u.iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn non_finite_residual_returns_a_zero_command() {
+        let linearize = |_: &[f64; 2]| Linearization {
+            residual: [f64::NAN, 0.0, 0.0],
+            jacobian: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
+        };
+        let (u, report) =
+            solve_bounded_least_squares(linearize, [0.5, 0.5], &box_bounds(), &Default::default());
+        assert_eq!(report.status, SolveStatus::NonFinite);
+        assert_eq!(u, [0.0, 0.0]);
+        assert!(report.residual.is_infinite());
+    }
+
+    #[test]
+    fn projection_lands_on_the_nearest_admissible_point() {
+        assert_eq!(project(&[2.0, 5.0], &box_bounds()), [1.0, 3.0]);
+        assert_eq!(project(&[0.2, -4.0], &box_bounds()), [0.2, -3.0]);
+        assert_eq!(project(&[0.2, 0.1], &box_bounds()), [0.2, 0.1]);
+    }
+}

@@ -1,0 +1,129 @@
+//! The controller as a user runs it: the MAC law ([`MacLaw`]) together with where its skid
+//! velocity comes from — ignored, told at every step (seed eq. 28), or estimated online from
+//! the measured poses ([`SkidEstimator`]).
+
+use crate::error::Error;
+use crate::estimator::{SkidEstimate, SkidEstimator};
+use crate::mac::{MacLaw, MacStep, SkidForecast};
+
+/// Where the law's `eta` comes from.
+#[derive(Clone, Debug)]
+pub enum SkidSource {
+    /// `eta = 0` in the model: the seed's nominal, non-skidding model (eq. 4).
+    Ignore,
+    /// `eta(k)` is given at every step (eq. 27-28); its rate is the difference of the last two.
+    Known {
+        /// The value given at the previous step.
+        previous: Option<f64>,
+    },
+    /// `eta` and its rate are estimated from the measured poses.
+    Estimate(Box<SkidEstimator>),
+}
+
+/// How the law's model carries `eta` over its prediction horizon.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SkidRate {
+    /// `eta(k)` held over every step, as eq. 27 writes it.
+    Hold,
+    /// `eta(k)` extrapolated with its rate (estimated, or from the told sequence).
+    Extrapolate,
+}
+
+impl SkidSource {
+    /// The mode's name: `"ignore"`, `"known"` or `"estimate"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SkidSource::Ignore => "ignore",
+            SkidSource::Known { .. } => "known",
+            SkidSource::Estimate(_) => "estimate",
+        }
+    }
+}
+
+/// One step of the tracker.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackerStep {
+    /// The law's step: command, applied command, solve report.
+    pub step: MacStep,
+    /// The skid the law used (eta at this sample and its rate).
+    pub skid: SkidForecast,
+    /// The estimator's output, in the estimating mode.
+    pub estimate: Option<SkidEstimate>,
+}
+
+/// The MAC law with its source of skid.
+#[derive(Clone, Debug)]
+pub struct MacTracker {
+    law: MacLaw,
+    skid: SkidSource,
+    rate: SkidRate,
+    last_applied: Option<[f64; 2]>,
+}
+
+impl MacTracker {
+    /// Combines a law and a skid source.
+    pub fn new(law: MacLaw, skid: SkidSource, rate: SkidRate) -> Self {
+        Self { law, skid, rate, last_applied: None }
+    }
+
+    /// The law.
+    pub fn law(&self) -> &MacLaw {
+        &self.law
+    }
+
+    /// The skid source.
+    pub fn skid(&self) -> &SkidSource {
+        &self.skid
+    }
+
+    /// Forgets all state: queued commands, online model, warm start, skid estimate.
+    pub fn reset(&mut self) {
+        self.law.reset();
+        match &mut self.skid {
+            SkidSource::Estimate(estimator) => estimator.reset(),
+            SkidSource::Known { previous } => *previous = None,
+            SkidSource::Ignore => {}
+        }
+        self.last_applied = None;
+    }
+
+    /// One control step. `eta` must be given exactly when the source is [`SkidSource::Known`].
+    /// When estimating, the law works from the filtered pose and the estimated skid.
+    pub fn step(
+        &mut self,
+        pose: &[f64; 3],
+        reference_now: &[f64; 3],
+        reference_next: &[f64; 3],
+        eta: Option<f64>,
+    ) -> Result<TrackerStep, Error> {
+        let period = self.law.settings().period;
+        let (pose_used, mut skid, estimate) = match (&mut self.skid, eta) {
+            (SkidSource::Ignore, None) => (*pose, SkidForecast::default(), None),
+            (SkidSource::Known { previous }, Some(eta)) => {
+                let eta_rate = previous.map_or(0.0, |p| (eta - p) / period);
+                *previous = Some(eta);
+                (*pose, SkidForecast { eta, eta_rate }, None)
+            }
+            (SkidSource::Estimate(estimator), None) => {
+                let estimate = estimator.update(pose, self.last_applied.as_ref())?;
+                let skid = SkidForecast { eta: estimate.eta, eta_rate: estimate.eta_rate };
+                (estimate.pose, skid, Some(estimate))
+            }
+            (source, given) => {
+                return Err(Error::Inconsistent {
+                    name: "eta",
+                    reason: match given {
+                        Some(_) => format!("given, but skid = {:?} does not use it", source.name()),
+                        None => "skid = \"known\" needs eta at every step".into(),
+                    },
+                })
+            }
+        };
+        if self.rate == SkidRate::Hold {
+            skid.eta_rate = 0.0;
+        }
+        let step = self.law.step(&pose_used, reference_now, reference_next, skid)?;
+        self.last_applied = Some(step.applied);
+        Ok(TrackerStep { step, skid, estimate })
+    }
+}
