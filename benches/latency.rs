@@ -2,6 +2,8 @@
 //!
 //! - `mac_step`: one MAC step (order 3, point output, warm start) along the standard
 //!   figure-eight, replaying the poses of a closed-loop run so that only the law is timed.
+//! - `mac_step_with_estimation`: the same with the skid estimated online (the EKF update and
+//!   the law), on the poses of a run under skid.
 //! - `taylor_step/{value,with_jacobian}/M`: `Phi_T^M` of eq. 6 for orders 1-8, value only and
 //!   with the Jacobian with respect to the input, from the unicycle's closed-form coefficients.
 //! - `taylor_step_by_jets/...`: the same map by the generic recursion of eq. 9 (any model).
@@ -12,7 +14,10 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use mactrack::plant::exact_unicycle_step;
 use mactrack::ring::{Dual, Ring};
 use mactrack::taylor::{taylor_map_by_jets_of_order, taylor_map_of_order};
-use mactrack::{MacLaw, MacSettings, SkidForecast, SkiddingUnicycle};
+use mactrack::{
+    EstimatorSettings, MacLaw, MacSettings, MacTracker, SkidEstimator, SkidForecast, SkidRate,
+    SkidSource, SkiddingUnicycle,
+};
 
 const PERIOD: f64 = 0.1;
 
@@ -49,6 +54,37 @@ fn mac_step(c: &mut Criterion) {
                 law.reset();
             }
             step.control
+        })
+    });
+}
+
+fn mac_step_with_estimation(c: &mut Criterion) {
+    let reference: Vec<[f64; 3]> = (0..=800).map(figure_eight).collect();
+    let settings = MacSettings::default();
+    let estimator = SkidEstimator::new(EstimatorSettings::new(PERIOD, settings.order, 1e-6, 1e-6, 0.2))
+        .expect("valid estimator settings");
+    let law = MacLaw::new(settings).expect("default settings are valid");
+    let mut tracker = MacTracker::new(law, SkidSource::Estimate(Box::new(estimator)), SkidRate::Extrapolate);
+    // the poses of one closed-loop run under a skid of 0.05 m/s, replayed
+    let eta = 0.05;
+    let mut poses = vec![[0.0, 0.0, 30f64.to_radians()]];
+    for k in 0..799 {
+        let step = tracker.step(&poses[k], &reference[k], &reference[k + 1], None).expect("finite");
+        poses.push(exact_unicycle_step(&poses[k], &step.step.applied, eta, PERIOD));
+    }
+    tracker.reset();
+    let mut k = 0usize;
+    c.bench_function("mac_step_with_estimation", |b| {
+        b.iter(|| {
+            let step = tracker
+                .step(black_box(&poses[k]), &reference[k], &reference[k + 1], None)
+                .expect("finite arguments");
+            k += 1;
+            if k == poses.len() {
+                k = 0;
+                tracker.reset();
+            }
+            step.step.control
         })
     });
 }
@@ -92,5 +128,5 @@ fn taylor_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, mac_step, taylor_step);
+criterion_group!(benches, mac_step, mac_step_with_estimation, taylor_step);
 criterion_main!(benches);

@@ -1,7 +1,7 @@
-//! Online skid estimation: an extended Kalman filter over `[x_H, y_H, theta, eta, eta_rate]`
-//! whose process model is the Taylor map (eq. 8-9) of the skid-augmented unicycle
-//! ([`SkidAugmentedUnicycle`]) under the command the robot applied, and whose measurement is
-//! the absolute pose.
+//! Online skid estimation: an extended Kalman filter over
+//! `[x_H, y_H, theta, eta, eta_rate, eta_accel]` whose process model is the Taylor map
+//! (eq. 8-9) of the skid-augmented unicycle ([`SkidAugmentedUnicycle`]) under the command the
+//! robot applied, and whose measurement is the absolute pose.
 //!
 //! The skid velocity is the lateral velocity of H (eq. 5). Wheel encoders measure the wheels'
 //! rotation and so cannot see it; a heading sensor cannot either. Only an absolute position
@@ -10,11 +10,14 @@
 //! needs the position; [`SkidEstimator::update_heading_only`] keeps `eta` at its last estimate
 //! and lets its uncertainty grow while no position arrives.
 //!
-//! The skid is modelled as a random walk with a random-walk rate: `eta` and `eta_rate` each
-//! receive white noise, so steps, ramps and slow oscillations of the skid are all tracked. The
-//! estimate is limited to the known bound `|eta| <= rho` of seed eq. 5.
+//! The skid is modelled as a smooth signal: `eta` with its rate and acceleration, driven by
+//! white noise on the acceleration's rate (jerk), plus white noise on `eta` and on its rate so
+//! that steps and kinks are followed too. A model of second order follows a skid that rises
+//! and falls (with the path's curvature, with the floor) with little lag even when noisy fixes
+//! call for long averaging. The estimate is limited to the known bound `|eta| <= rho` of
+//! seed eq. 5.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector};
 
 use crate::error::{check_finite, check_range, Error};
 use crate::model::SkidAugmentedUnicycle;
@@ -22,8 +25,10 @@ use crate::output::wrap_angle;
 use crate::ring::{Dual, Ring};
 use crate::taylor::{check_period, taylor_map_of_order, TaylorMapFn};
 
-type Vector5 = SVector<f64, 5>;
-type Matrix5 = SMatrix<f64, 5, 5>;
+/// Number of filter states: the pose, the skid and its two derivatives.
+const STATES: usize = 6;
+type Vector6 = SVector<f64, STATES>;
+type Matrix6 = SMatrix<f64, STATES, STATES>;
 
 /// Settings of the skid estimator; every field is validated by [`SkidEstimator::new`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,17 +41,20 @@ pub struct EstimatorSettings {
     pub position_noise: f64,
     /// Standard deviation of the heading measurement [rad].
     pub heading_noise: f64,
-    /// How fast the skid itself wanders: spectral density of the noise on `eta`
-    /// [m/s / sqrt(s)]. Default 0.02.
+    /// Steps in the skid: spectral density of the white noise on `eta` [m/s / sqrt(s)].
+    /// Default 0.001.
     pub eta_noise: f64,
-    /// How fast the skid's rate wanders: spectral density of the noise on `eta_rate`
-    /// [m/s^2 / sqrt(s)]. Default 0.05.
+    /// Kinks in the skid: spectral density of the white noise on `eta_rate`
+    /// [m/s^2 / sqrt(s)]. Default 0.003.
     pub eta_rate_noise: f64,
+    /// Smooth change of the skid: spectral density of the white noise on `eta_accel`
+    /// [m/s^3 / sqrt(s)]. Default 0.02.
+    pub eta_jerk_noise: f64,
     /// Unmodelled motion of the pose (wheel slip along the track, ...): spectral density of
-    /// the noise on x and y [m / sqrt(s)]. Default 0.002.
+    /// the noise on x and y [m / sqrt(s)]. Default 0.0001.
     pub position_process_noise: f64,
     /// Unmodelled turning: spectral density of the noise on the heading [rad / sqrt(s)].
-    /// Default 0.002.
+    /// Default 0.0001.
     pub heading_process_noise: f64,
     /// The known skid bound `rho` of eq. 5 [m/s]: the estimate stays in `[-rho, rho]`.
     pub rho: f64,
@@ -62,10 +70,11 @@ impl EstimatorSettings {
             order,
             position_noise,
             heading_noise,
-            eta_noise: 0.02,
-            eta_rate_noise: 0.05,
-            position_process_noise: 0.002,
-            heading_process_noise: 0.002,
+            eta_noise: 0.001,
+            eta_rate_noise: 0.003,
+            eta_jerk_noise: 0.02,
+            position_process_noise: 0.0001,
+            heading_process_noise: 0.0001,
             rho,
             eta_rate_max: rho,
         }
@@ -79,6 +88,7 @@ impl EstimatorSettings {
         check_range("heading_noise", self.heading_noise, "heading_noise > 0 [rad]", positive)?;
         check_range("eta_noise", self.eta_noise, "eta_noise >= 0", non_negative)?;
         check_range("eta_rate_noise", self.eta_rate_noise, "eta_rate_noise >= 0", non_negative)?;
+        check_range("eta_jerk_noise", self.eta_jerk_noise, "eta_jerk_noise >= 0", non_negative)?;
         check_range(
             "position_process_noise",
             self.position_process_noise,
@@ -113,10 +123,10 @@ pub struct SkidEstimate {
 #[derive(Clone, Debug)]
 pub struct SkidEstimator {
     settings: EstimatorSettings,
-    phi_dual: TaylorMapFn<SkidAugmentedUnicycle, Dual<5>, 5, 2>,
-    process_noise: Matrix5,
-    state: Option<Vector5>,
-    covariance: Matrix5,
+    phi_dual: TaylorMapFn<SkidAugmentedUnicycle, Dual<STATES>, STATES, 2>,
+    process_noise: Matrix6,
+    state: Option<Vector6>,
+    covariance: Matrix6,
 }
 
 impl SkidEstimator {
@@ -124,22 +134,34 @@ impl SkidEstimator {
     pub fn new(settings: EstimatorSettings) -> Result<Self, Error> {
         settings.validate()?;
         let t = settings.period;
-        let (qe, qr) = (settings.eta_noise.powi(2), settings.eta_rate_noise.powi(2));
-        let mut q = Matrix5::zeros();
+        let mut q = Matrix6::zeros();
         q[(0, 0)] = settings.position_process_noise.powi(2) * t;
         q[(1, 1)] = q[(0, 0)];
         q[(2, 2)] = settings.heading_process_noise.powi(2) * t;
-        // eta <- eta_rate <- white noise, plus white noise on eta (discretised exactly)
-        q[(3, 3)] = qe * t + qr * t.powi(3) / 3.0;
-        q[(3, 4)] = qr * t * t / 2.0;
-        q[(4, 3)] = q[(3, 4)];
-        q[(4, 4)] = qr * t;
+        // the chain eta <- eta_rate <- eta_accel <- white jerk, discretised exactly
+        let qj = settings.eta_jerk_noise.powi(2);
+        let jerk = [
+            [t.powi(5) / 20.0, t.powi(4) / 8.0, t.powi(3) / 6.0],
+            [t.powi(4) / 8.0, t.powi(3) / 3.0, t.powi(2) / 2.0],
+            [t.powi(3) / 6.0, t.powi(2) / 2.0, t],
+        ];
+        for (i, row) in jerk.iter().enumerate() {
+            for (j, &value) in row.iter().enumerate() {
+                q[(3 + i, 3 + j)] = qj * value;
+            }
+        }
+        // white noise on eta_rate (through eta) and on eta itself
+        let qr = settings.eta_rate_noise.powi(2);
+        q[(3, 3)] += qr * t.powi(3) / 3.0 + settings.eta_noise.powi(2) * t;
+        q[(3, 4)] += qr * t * t / 2.0;
+        q[(4, 3)] += qr * t * t / 2.0;
+        q[(4, 4)] += qr * t;
         Ok(Self {
             settings,
             phi_dual: taylor_map_of_order(settings.order)?,
             process_noise: q,
             state: None,
-            covariance: Matrix5::zeros(),
+            covariance: Matrix6::zeros(),
         })
     }
 
@@ -183,80 +205,92 @@ impl SkidEstimator {
         let (sp2, sh2) = (s.position_noise.powi(2), s.heading_noise.powi(2));
         let Some(mut z) = self.state else {
             // start at the measurement with no skid, uncertain by the skid bound
-            let z0 = Vector5::new(pose[0], pose[1], pose[2], 0.0, 0.0);
-            self.covariance = Matrix5::from_diagonal(&Vector5::new(
-                sp2,
-                sp2,
-                sh2,
-                s.rho.powi(2),
-                s.eta_rate_max.powi(2),
-            ));
+            let mut z0 = Vector6::zeros();
+            z0[0] = pose[0];
+            z0[1] = pose[1];
+            z0[2] = pose[2];
+            let mut p0 = Vector6::zeros();
+            p0[0] = sp2;
+            p0[1] = sp2;
+            p0[2] = sh2;
+            p0[3] = s.rho.powi(2);
+            p0[4] = s.eta_rate_max.powi(2);
+            p0[5] = s.eta_rate_max.powi(2);
+            self.covariance = Matrix6::from_diagonal(&p0);
             self.state = Some(z0);
             return Ok(self.estimate(&z0));
         };
         if let Some(u) = applied {
             self.predict(&mut z, u, with_position);
         }
-        let residual = Vector3::new(pose[0] - z[0], pose[1] - z[1], wrap_angle(pose[2] - z[2]));
-        let mut h = SMatrix::<f64, 3, 5>::zeros();
-        let mut r = Matrix3::zeros();
-        h[(2, 2)] = 1.0;
-        r[(2, 2)] = sh2;
-        let mut residual = residual;
+        let heading_residual = wrap_angle(pose[2] - z[2]);
         if with_position {
-            h[(0, 0)] = 1.0;
-            h[(1, 1)] = 1.0;
-            r[(0, 0)] = sp2;
-            r[(1, 1)] = sp2;
+            let residual = [pose[0] - z[0], pose[1] - z[1], heading_residual];
+            self.correct::<3>(&mut z, [0, 1, 2], residual, [sp2, sp2, sh2])?;
         } else {
-            residual[0] = 0.0;
-            residual[1] = 0.0;
-            r[(0, 0)] = 1.0;
-            r[(1, 1)] = 1.0;
+            self.correct::<1>(&mut z, [2], [heading_residual], [sh2])?;
         }
-        let p = self.covariance;
-        let innovation_covariance = h * p * h.transpose() + r;
-        let Some(cholesky) = innovation_covariance.cholesky() else {
-            return Err(Error::Inconsistent {
-                name: "covariance",
-                reason: "the innovation covariance lost positive definiteness".into(),
-            });
-        };
-        let gain = p * h.transpose() * cholesky.inverse();
-        z += gain * residual;
-        let i_kh = Matrix5::identity() - gain * h;
-        // Joseph form: stays symmetric positive definite under rounding
-        self.covariance = i_kh * p * i_kh.transpose() + gain * r * gain.transpose();
         z[3] = z[3].clamp(-s.rho, s.rho);
         z[4] = z[4].clamp(-s.eta_rate_max, s.eta_rate_max);
         self.state = Some(z);
         Ok(self.estimate(&z))
     }
 
+    /// The Kalman correction for measurements of the states `rows` with `residual` and noise
+    /// variances `variance`: `K = P H^T S^-1`, `z += K r`, `P -= K S K^T` (kept symmetric).
+    fn correct<const M: usize>(
+        &mut self,
+        z: &mut Vector6,
+        rows: [usize; M],
+        residual: [f64; M],
+        variance: [f64; M],
+    ) -> Result<(), Error> {
+        let p = &self.covariance;
+        // P H^T: the measured columns of P; S = H P H^T + R
+        let p_ht = SMatrix::<f64, STATES, M>::from_fn(|i, j| p[(i, rows[j])]);
+        let innovation_covariance =
+            SMatrix::<f64, M, M>::from_fn(|i, j| p[(rows[i], rows[j])] + if i == j { variance[i] } else { 0.0 });
+        let Some(cholesky) = innovation_covariance.cholesky() else {
+            return Err(Error::Inconsistent {
+                name: "covariance",
+                reason: "the innovation covariance lost positive definiteness".into(),
+            });
+        };
+        let gain = p_ht * cholesky.inverse();
+        *z += gain * SVector::<f64, M>::from(residual);
+        let updated = self.covariance - gain * p_ht.transpose();
+        self.covariance = (updated + updated.transpose()) * 0.5;
+        Ok(())
+    }
+
     /// `z <- Phi(z, u)`, `P <- F P F^T + Q` with `F` the exact Jacobian of the Taylor map.
-    /// Without a position fix the skid and its rate are held (their part of `F` is the
-    /// identity on themselves and their noise still grows).
-    fn predict(&mut self, z: &mut Vector5, u: &[f64; 2], with_position: bool) {
-        let zd: [Dual<5>; 5] = core::array::from_fn(|i| Dual::variable(z[i], i));
+    /// Without a position fix the skid's derivatives are zeroed, so the skid is held.
+    fn predict(&mut self, z: &mut Vector6, u: &[f64; 2], with_position: bool) {
+        let zd: [Dual<STATES>; STATES] = core::array::from_fn(|i| Dual::variable(z[i], i));
         let ud = u.map(Dual::constant);
         let next = (self.phi_dual)(&SkidAugmentedUnicycle, &zd, &ud, Dual::zero(), self.settings.period);
-        let mut f = Matrix5::zeros();
-        for i in 0..5 {
-            for j in 0..5 {
+        let mut f = Matrix6::zeros();
+        for i in 0..STATES {
+            for j in 0..STATES {
                 f[(i, j)] = next[i].eps[j];
             }
         }
-        let mut predicted = Vector5::from_fn(|i, _| next[i].re);
+        let mut predicted = Vector6::from_fn(|i, _| next[i].re);
         if !with_position {
+            predicted[3] = z[3];
             predicted[4] = 0.0;
-            f[(3, 4)] = 0.0;
-            f[(4, 4)] = 0.0;
+            predicted[5] = 0.0;
+            for j in 0..STATES {
+                f[(3, j)] = if j == 3 { 1.0 } else { 0.0 };
+                f[(4, j)] = 0.0;
+                f[(5, j)] = 0.0;
+            }
         }
         *z = predicted;
         self.covariance = f * self.covariance * f.transpose() + self.process_noise;
     }
 
-    fn estimate(&self, z: &Vector5) -> SkidEstimate {
+    fn estimate(&self, z: &Vector6) -> SkidEstimate {
         SkidEstimate {
             pose: [z[0], z[1], z[2]],
             eta: z[3],

@@ -142,41 +142,92 @@ impl ControlAffineModel<3, 2> for SkiddingUnicycle {
     }
 }
 
-/// Eq. 6 with the skid velocity and its rate as states, `[x_H, y_H, theta, eta, eta_rate]`
-/// (m, m, rad, m/s, m/s^2): `etadot = eta_rate`, `eta_ratedot = 0` between samples. This is
-/// the process model of the skid estimator; its Taylor map is the same discretization (eq. 8-9)
-/// as the controller's.
+/// Eq. 6 with the skid velocity and its first two time derivatives as states,
+/// `[x_H, y_H, theta, eta, eta_rate, eta_accel]` (m, m, rad, m/s, m/s^2, m/s^3):
+/// `etadot = eta_rate`, `eta_ratedot = eta_accel`, `eta_acceldot = 0` between samples. This
+/// is the process model of the skid estimator; its Taylor map is the same discretization
+/// (eq. 8-9) as the controller's.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SkidAugmentedUnicycle;
 
-impl ControlAffineModel<5, 2> for SkidAugmentedUnicycle {
+impl ControlAffineModel<6, 2> for SkidAugmentedUnicycle {
     #[inline]
-    fn drift<R: Ring>(&self, x: &[R; 5]) -> [R; 5] {
+    fn drift<R: Ring>(&self, x: &[R; 6]) -> [R; 6] {
         let (s, c) = x[2].sin_cos();
-        [x[3] * s, -(x[3] * c), R::zero(), x[4], R::zero()]
+        [x[3] * s, -(x[3] * c), R::zero(), x[4], x[5], R::zero()]
     }
 
     #[inline]
-    fn input_fields<R: Ring>(&self, x: &[R; 5]) -> [[R; 5]; 2] {
+    fn input_fields<R: Ring>(&self, x: &[R; 6]) -> [[R; 6]; 2] {
         let (s, c) = x[2].sin_cos();
         let o = R::zero();
-        [[c, s, o, o, o], [o, o, R::constant(1.0), o, o]]
+        [[c, s, o, o, o, o], [o, o, R::constant(1.0), o, o, o]]
     }
 
     #[inline]
-    fn disturbance_field<R: Ring>(&self, _x: &[R; 5]) -> [R; 5] {
-        [R::zero(); 5]
+    fn disturbance_field<R: Ring>(&self, _x: &[R; 6]) -> [R; 6] {
+        [R::zero(); 6]
     }
 
     #[inline]
-    fn fields<R: Ring>(&self, x: &[R; 5]) -> Fields<R, 5, 2> {
+    fn fields<R: Ring>(&self, x: &[R; 6]) -> Fields<R, 6, 2> {
         let (s, c) = x[2].sin_cos();
         let (o, one) = (R::zero(), R::constant(1.0));
         Fields {
-            drift: [x[3] * s, -(x[3] * c), o, x[4], o],
-            inputs: [[c, s, o, o, o], [o, o, one, o, o]],
-            disturbance: [o; 5],
+            drift: [x[3] * s, -(x[3] * c), o, x[4], x[5], o],
+            inputs: [[c, s, o, o, o, o], [o, o, one, o, o, o]],
+            disturbance: [o; 6],
         }
+    }
+
+    /// The closed form of eq. 9 for this model. With `z = x_H + i y_H`,
+    /// `zdot = a(t) E(t)` where `a(t) = v - i (eta + eta_rate t + eta_accel t^2 / 2)` and
+    /// `E(t) = e^{i th(t)}` has the coefficients `e^{i th0} (i w)^n / n!`; the coefficients of
+    /// `zdot` are the Cauchy product of the two, and `z_l` is coefficient `l - 1` over `l`.
+    #[inline]
+    fn taylor_coefficients<R: Ring, const K: usize>(
+        &self,
+        x: &[R; 6],
+        u: &[R; 2],
+        _eta: R,
+    ) -> [[R; 6]; K] {
+        let o = R::zero();
+        let mut coefficients = [[o; 6]; K];
+        coefficients[0] = *x;
+        if K == 1 {
+            return coefficients;
+        }
+        let (eta, rate, accel) = (x[3], x[4], x[5]);
+        // a(t) = a0 + a1 t + a2 t^2 (complex: re, im)
+        let a = [(u[0], -eta), (o, -rate), (o, -(accel.scale(0.5)))];
+        let (s, c) = x[2].sin_cos();
+        // E_n = e^{i th0} (i w)^n / n!, built up to n = K - 2
+        let mut e = [(o, o); K];
+        e[0] = (c, s);
+        for n in 1..K - 1 {
+            let turn = u[1].scale(1.0 / n as f64);
+            let (re, im) = e[n - 1];
+            e[n] = (-(im * turn), re * turn);
+        }
+        for l in 1..K {
+            let m = l - 1;
+            let (mut re, mut im) = (o, o);
+            for (j, &(a_re, a_im)) in a.iter().enumerate().take(m.min(2) + 1) {
+                let (e_re, e_im) = e[m - j];
+                re = re + a_re * e_re - a_im * e_im;
+                im = im + a_re * e_im + a_im * e_re;
+            }
+            let inv = 1.0 / l as f64;
+            coefficients[l][0] = re.scale(inv);
+            coefficients[l][1] = im.scale(inv);
+        }
+        coefficients[1][2] = u[1];
+        coefficients[1][3] = rate;
+        coefficients[1][4] = accel;
+        if K > 2 {
+            coefficients[2][3] = accel.scale(0.5);
+        }
+        coefficients
     }
 }
 
@@ -219,11 +270,11 @@ mod tests {
 
     #[test]
     fn augmented_model_reduces_to_eq6() {
-        let x5 = [0.3, -1.2, 2.1, 0.05, 0.0];
-        let d5 = SkidAugmentedUnicycle.vector_field(&x5, &[0.7, -0.4], 0.0);
+        let x6 = [0.3, -1.2, 2.1, 0.05, 0.0, 0.0];
+        let d6 = SkidAugmentedUnicycle.vector_field(&x6, &[0.7, -0.4], 0.0);
         let d3 = SkiddingUnicycle.vector_field(&[0.3, -1.2, 2.1], &[0.7, -0.4], 0.05);
         for i in 0..3 {
-            assert!((d5[i] - d3[i]).abs() < 1e-15);
+            assert!((d6[i] - d3[i]).abs() < 1e-15);
         }
     }
 }

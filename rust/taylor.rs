@@ -297,6 +297,25 @@ mod tests {
     }
 
     #[test]
+    fn augmented_model_closed_form_matches_the_jet_recursion() {
+        let x = [0.3, -1.2, 2.1, 0.05, -0.02, 0.01];
+        let xd: [Dual<6>; 6] = core::array::from_fn(|i| Dual::variable(x[i], i));
+        let u = [0.7, -0.4].map(Dual::<6>::constant);
+        for order in 1..=10 {
+            let a = taylor_map_of_order::<SkidAugmentedUnicycle, Dual<6>, 6, 2>(order).unwrap()(
+                &SkidAugmentedUnicycle, &xd, &u, Dual::constant(0.0), 0.2);
+            let b = taylor_map_by_jets_of_order::<SkidAugmentedUnicycle, Dual<6>, 6, 2>(order)
+                .unwrap()(&SkidAugmentedUnicycle, &xd, &u, Dual::constant(0.0), 0.2);
+            for i in 0..6 {
+                assert!((a[i].re - b[i].re).abs() < 1e-13, "order {order} state {i}");
+                for j in 0..6 {
+                    assert!((a[i].eps[j] - b[i].eps[j]).abs() < 1e-12, "order {order} d{i}/d{j}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn dual_jacobian_matches_central_differences() {
         let (x, u, eta, t) = ([0.1, 0.2, 0.9], [0.5, -1.4], 0.03, 0.1);
         let map = taylor_map_of_order::<SkiddingUnicycle, Dual<2>, 3, 2>(4).unwrap();
@@ -319,14 +338,14 @@ mod tests {
 
     #[test]
     fn augmented_model_with_zero_rate_equals_eq6() {
-        let x5 = [0.3, -1.2, 2.1, 0.05, 0.0];
-        let phi5 = taylor_step(&SkidAugmentedUnicycle, &x5, &[0.7, -0.4], 0.0, 0.1, 5).unwrap();
+        let x6 = [0.3, -1.2, 2.1, 0.05, 0.0, 0.0];
+        let phi6 = taylor_step(&SkidAugmentedUnicycle, &x6, &[0.7, -0.4], 0.0, 0.1, 5).unwrap();
         let phi3 =
             taylor_step(&SkiddingUnicycle, &[0.3, -1.2, 2.1], &[0.7, -0.4], 0.05, 0.1, 5).unwrap();
         for i in 0..3 {
-            assert!((phi5[i] - phi3[i]).abs() < 1e-15);
+            assert!((phi6[i] - phi3[i]).abs() < 1e-15);
         }
-        assert_eq!(phi5[3], 0.05);
+        assert_eq!(phi6[3], 0.05);
     }
 
     #[test]

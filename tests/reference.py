@@ -252,9 +252,9 @@ def _box_minimum(problem: Problem, start: Array) -> Array:
         jac=problem.residual_jacobian,
         bounds=(-upper, upper),
         method="trf",
-        xtol=1e-15,
+        xtol=1e-12,
         ftol=None,
-        gtol=1e-15,
+        gtol=1e-12,
         max_nfev=500,
     )
     return fit.x
@@ -329,14 +329,15 @@ def _polish(problem: Problem, u: Array, wheel_limit: bool) -> Array:
     return u
 
 
-_START_FRACTIONS = (-0.8, 0.0, 0.8)
+_STARTS = np.array([[0.0, 0.0], [0.7, 0.7], [0.7, -0.7], [-0.7, 0.7], [-0.7, -0.7]])
 
 
 def _best_of_starts(problem: Problem, local: Callable, wheel_limit: bool) -> Solution:
-    """Best of the polished local minimisers started from a grid over the box."""
+    """Best of the polished local minimisers started from the centre and four inner corners of
+    the box."""
     cfg = problem.cfg
     scale = np.array([cfg.v_max, cfg.w_max])
-    starts = [scale * (a, b) for a in _START_FRACTIONS for b in _START_FRACTIONS]
+    starts = _STARTS * scale
     rows, bounds = input_constraints(cfg, wheel_limit)
     candidates = [_polish(problem, local(problem, s), wheel_limit) for s in starts]
     candidates = [u for u in candidates if np.all(rows @ u <= bounds * (1 + 1e-12))]

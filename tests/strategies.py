@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -90,6 +90,24 @@ def mac_configs(
     for name, value in fixed.items():
         drawn[name] = draw(value) if isinstance(value, st.SearchStrategy) else value
     return MacConfig(**drawn)
+
+
+@st.composite
+def nominal_cases(draw) -> tuple[MacConfig, Track]:
+    """Cases of the nominal property (LAW.md): point output, tracking form, skid known with crab
+    off or eta = 0, bounds wide enough to stay inactive near the track.
+
+    Order 1 is left out: its map moves the C point laterally by at most c per sample, so eq. 24
+    need not have a root.
+    """
+    cfg = draw(
+        mac_configs(outputs=("point",), max_delay=2, T_min=0.05, order=st.integers(2, 6),
+                    reference="tracking", v_max=5.0, w_max=15.0)
+    )
+    track = draw(tracks(offset=0.03, heading_offset=0.2))
+    if cfg.crab or draw(st.booleans()):
+        track = replace(track, eta=0.0)
+    return cfg, track
 
 
 Decide = Callable[[Array, Array, Array, float], Array]

@@ -7,11 +7,19 @@ import math
 
 import mactrack
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import reference as ref
-from strategies import Track, closed_loop, mac_configs, output_errors, reals, tracks
+from strategies import (
+    Track,
+    closed_loop,
+    mac_configs,
+    nominal_cases,
+    output_errors,
+    reals,
+    tracks,
+)
 
 STATUSES = {"converged", "iteration_cap", "singular", "non_finite"}
 STEPS = 4
@@ -86,27 +94,27 @@ def test_skid_ignore_uses_eta_zero(cfg, track):
 
 
 @settings(max_examples=100, deadline=None)
-@given(
-    mac_configs(outputs=("point",), order=st.integers(2, 6), reference="tracking",
-                crab=st.booleans(), v_max=20.0, w_max=60.0, T_min=0.05),
-    tracks(offset=0.05, heading_offset=0.3),
-    st.booleans(),
-)
-def test_nominal_property(cfg, track, skids):
-    """Plant = reference Phi of the controller's order and eta (skid known; crab off or eta = 0):
-    e(k+1) = epsilon e(k) on the C point once the delay has passed.
+@given(nominal_cases())
+def test_nominal_property(case):
+    """Plant = reference Phi of the controller's order and eta: each command solves eq. 24
+    exactly, and e(k+1) = epsilon e(k) on the C point once the delay has passed.
 
-    Order 1 is left out: its map moves the C point laterally by at most c per sample, so eq. 24
-    need not have a root.
+    When the core's command leaves a residual, the reference decides: if eq. 24 has a root inside
+    the bounds the core missed it, otherwise the bounds are active and the case is discarded.
     """
-    if cfg.crab or not skids:
-        track = dataclasses.replace(track, eta=0.0)
+    cfg, track = case
     controller = mactrack.MacController(**cfg.kwargs())
+    law = ref.ReferenceMac(cfg)
 
     def decide(pose, r0, r1, eta):
         u = _command(controller, pose, r0, r1, eta)
-        assert abs(u[0]) < cfg.v_max and abs(u[1]) < cfg.w_max
+        problem = law.problem(pose, r0, r1, eta)
+        if problem.cost(u) > 1e-20:
+            solution = ref.minimise(problem)
+            assert solution.cost > 1e-20, f"core {u} misses the root {solution.u} of eq. 24"
+            assume(False)
         assert controller.last_report.status == "converged"
+        law.issue(u, pose, eta)
         return u
 
     poses = closed_loop(

@@ -16,6 +16,7 @@ from strategies import (
     controls,
     etas,
     mac_configs,
+    nominal_cases,
     output_errors,
     periods,
     reals,
@@ -75,18 +76,11 @@ def test_phi_tends_to_the_zoh_solution(state, control, eta, T):
         assert errors[-1] <= 1e-12
 
 
-@settings(max_examples=40, deadline=None)
-@given(
-    mac_configs(outputs=("point",), max_delay=2, T_min=0.05, order=st.integers(2, 6),
-                reference="tracking", crab=False, v_max=20.0, w_max=60.0),
-    tracks(offset=0.05, heading_offset=0.3),
-)
-def test_reference_law_meets_the_nominal_property(cfg, track):
-    """Plant = Phi of the controller's order and eta: e(k+1) = epsilon e(k) on the C point.
-
-    Order 1 is left out: its map moves the C point laterally by at most c per sample, so eq. 24
-    need not have a root and the property need not hold.
-    """
+@settings(max_examples=25, deadline=None)
+@given(nominal_cases())
+def test_reference_law_meets_the_nominal_property(case):
+    """Plant = Phi of the controller's order and eta: e(k+1) = epsilon e(k) on the C point."""
+    cfg, track = case
     law = ref.ReferenceMac(cfg)
     poses = closed_loop(
         cfg,

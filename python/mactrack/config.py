@@ -68,6 +68,7 @@ class ControllerConfig:
     )
     output: str = _spec("point", "choice:point,pose", None, "")
     skid: str = _spec("estimate", "choice:ignore,known,estimate", None, "")
+    skid_rate: str = _spec("extrapolate", "choice:extrapolate,hold", None, "")
     delay_steps: int = _spec(
         0, "int", lambda d: 0 <= d <= 50, "an integer with 0 <= delay_steps <= 50"
     )
@@ -89,7 +90,7 @@ class EstimatorConfig:
     """``[estimator]``: the online skid estimator (``controller.skid = "estimate"``).
 
     The measurement noise defaults to the ``[sensors]`` section when it is present, else to
-    an exact pose (0.1 mm, 0.01 deg).
+    an exact pose (1 um, 1e-4 deg).
     """
 
     position_noise: float | None = _spec(
@@ -98,13 +99,14 @@ class EstimatorConfig:
     heading_noise_deg: float | None = _spec(
         None, "float?", _positive, "a number > 0 [deg] (std of the heading)"
     )
-    eta_noise: float = _spec(0.02, "float", _non_negative, "a number >= 0 [m/s/sqrt(s)]")
-    eta_rate_noise: float = _spec(0.05, "float", _non_negative, "a number >= 0 [m/s^2/sqrt(s)]")
+    eta_noise: float = _spec(0.001, "float", _non_negative, "a number >= 0 [m/s/sqrt(s)]")
+    eta_rate_noise: float = _spec(0.003, "float", _non_negative, "a number >= 0 [m/s^2/sqrt(s)]")
+    eta_jerk_noise: float = _spec(0.02, "float", _non_negative, "a number >= 0 [m/s^3/sqrt(s)]")
     position_process_noise: float = _spec(
-        0.002, "float", _non_negative, "a number >= 0 [m/sqrt(s)]"
+        0.0001, "float", _non_negative, "a number >= 0 [m/sqrt(s)]"
     )
     heading_process_noise: float = _spec(
-        0.002, "float", _non_negative, "a number >= 0 [rad/sqrt(s)]"
+        0.0001, "float", _non_negative, "a number >= 0 [rad/sqrt(s)]"
     )
 
 

@@ -14,8 +14,8 @@ from mactrack.config import Config
 
 #: What an absent ``[sensors]`` section means to the estimator: an exact pose, seen through
 #: noise far below anything the controller resolves.
-EXACT_POSITION_NOISE = 1e-4  # [m]
-EXACT_HEADING_NOISE_DEG = 0.01  # [deg]
+EXACT_POSITION_NOISE = 1e-6  # [m]
+EXACT_HEADING_NOISE_DEG = 1e-4  # [deg]
 
 
 class MacController(_CoreMacController):
@@ -59,6 +59,7 @@ def controller_arguments(config: Config) -> dict[str, Any]:
         "prediction": control.prediction,
         "crab": control.crab,
         "skid": control.skid,
+        "skid_rate": control.skid_rate,
         "delay_steps": control.delay_steps,
         "v_max": robot.v_max,
         "w_max": robot.w_max,
@@ -70,6 +71,7 @@ def controller_arguments(config: Config) -> dict[str, Any]:
         "heading_noise": math.radians(heading_noise_deg),
         "eta_noise": estimator.eta_noise,
         "eta_rate_noise": estimator.eta_rate_noise,
+        "eta_jerk_noise": estimator.eta_jerk_noise,
         "position_process_noise": estimator.position_process_noise,
         "heading_process_noise": estimator.heading_process_noise,
         "rho": control.rho,

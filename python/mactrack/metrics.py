@@ -8,10 +8,14 @@ reference's frame.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+#: The metrics of one run: the keys of :data:`METRIC_KEYS`.
+Metrics = dict[str, Any]
 
 #: Every key of ``metrics.json``, in the order of SCENARIOS.md.
 METRIC_KEYS = (
@@ -52,7 +56,7 @@ def compute_metrics(
     v_max: float,
     w_max: float,
     wheel_limit: tuple[float, float, float] | None = None,
-) -> dict[str, object]:
+) -> Metrics:
     """The metrics of one run.
 
     ``t``, ``state`` and ``reference`` hold the samples ``k = 0 .. N``; ``control``,

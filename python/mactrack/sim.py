@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mactrack.config import Config
-from mactrack.metrics import compute_metrics
+from mactrack.metrics import Metrics, compute_metrics
 from mactrack.paths import path_from_config
 from mactrack.plant import Plant
 from mactrack.skid import skid_from_config
@@ -48,7 +48,7 @@ class SimResult:
     eta_used: FloatArray
     status: NDArray[np.str_]
     step_time_us: FloatArray
-    metrics: dict[str, object] = field(default_factory=dict)
+    metrics: Metrics = field(default_factory=dict)
     #: Wall time of the whole run, plant and bookkeeping included [s].
     wall_time_s: float = 0.0
 

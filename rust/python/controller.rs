@@ -81,9 +81,9 @@ impl PyMacController {
         pose_weights = (1.0, 1.0, 1.0), reference = "tracking", prediction = "measured",
         crab = true, skid = "ignore", skid_rate = "extrapolate", delay_steps = 0, v_max = 1.0, w_max = 3.0,
         wheel_radius = 0.05, axle_length = 0.3, wheel_speed_max = None, max_iterations = 20,
-        step_tolerance = 1e-10, position_noise = 1e-4, heading_noise = 1.7453292519943295e-4,
-        eta_noise = 0.02, eta_rate_noise = 0.05, position_process_noise = 0.002,
-        heading_process_noise = 0.002, rho = 0.2
+        step_tolerance = 1e-10, position_noise = 1e-6, heading_noise = 1.7453292519943295e-6,
+        eta_noise = 0.001, eta_rate_noise = 0.003, eta_jerk_noise = 0.02,
+        position_process_noise = 0.0001, heading_process_noise = 0.0001, rho = 0.2
     ))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
     fn new(
@@ -110,6 +110,7 @@ impl PyMacController {
         heading_noise: f64,
         eta_noise: f64,
         eta_rate_noise: f64,
+        eta_jerk_noise: f64,
         position_process_noise: f64,
         heading_process_noise: f64,
         rho: f64,
@@ -168,6 +169,7 @@ impl PyMacController {
                 let estimator = SkidEstimator::new(EstimatorSettings {
                     eta_noise,
                     eta_rate_noise,
+                    eta_jerk_noise,
                     position_process_noise,
                     heading_process_noise,
                     ..EstimatorSettings::new(T, order, position_noise, heading_noise, rho)

@@ -1,0 +1,31 @@
+"""Path tracking where skid comes out of contact physics (MuJoCo) instead of being an input.
+
+The seed models skid as a velocity ``eta(t)`` that violates the nonholonomic constraint (eq.
+5-6). Here a rigid-body robot with driven wheels and a caster runs on a floor of given
+Coulomb friction; whatever lateral sliding the contacts produce is measured as eq. 5 and set
+against what the controllers assumed. Needs the ``physics`` extra (``mujoco``).
+
+- :class:`RobotBuild`, :func:`robot_mjcf`: the robot's model (:mod:`.build`).
+- :class:`MujocoPlant`: the simulated robot behind a pose-in, command-out interface.
+- :func:`simulate_physics`: one closed-loop run, a :class:`~mactrack.sim.SimResult`.
+- :func:`run_sweep`: the frictions x controllers of ``mactrack physics``.
+"""
+
+from mactrack.physics.build import RobotBuild, robot_mjcf
+from mactrack.physics.loop import simulate_physics
+from mactrack.physics.plant import MujocoPlant
+from mactrack.physics.skid import heading_from_quaternion, lateral_skid_velocity
+from mactrack.physics.sweep import DEFAULT_FRICTIONS, PhysicsRun, physics_row, run_sweep
+
+__all__ = [
+    "DEFAULT_FRICTIONS",
+    "MujocoPlant",
+    "PhysicsRun",
+    "RobotBuild",
+    "heading_from_quaternion",
+    "lateral_skid_velocity",
+    "physics_row",
+    "robot_mjcf",
+    "run_sweep",
+    "simulate_physics",
+]

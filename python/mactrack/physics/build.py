@@ -1,0 +1,138 @@
+"""The MJCF model of a DU ROBO-like robot: a free base, two driven wheels, a ball caster.
+
+The base body's frame sits at the axle midpoint H (seed Fig. 1), at wheel-centre height, x
+forward and y to the left (REP-103). Its centre of mass C lies ``c`` ahead of H (``[robot]``).
+The wheels turn on hinges about the body's y axis at ``y = +-l/2``; each is driven by a velocity
+actuator (the robot's wheel-speed loop) with a torque limit. The tyres touch the floor in one
+point each (a sphere of the wheel radius, as a narrow tyre does), with the floor's friction;
+the caster is a ball whose contact is frictionless (normal force only), so all traction and
+all lateral grip come from the two wheels. Skid is whatever these contacts do: nothing in the
+model prescribes ``eta`` (seed eq. 5).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from mactrack.config import RobotConfig
+from mactrack.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class RobotBuild:
+    """What the physics needs beyond ``[robot]``: masses, inertia, caster, motors, timestep.
+
+    The defaults describe a robot of about 8.5 kg: a chassis of 8 kg (a solid box
+    0.36 x 0.26 x 0.08 m gives the inertia), wheels of 0.25 kg, a ball caster 0.22 m ahead of
+    the axle, motors of 0.5 N m at the wheel behind a wheel-speed loop of 30 ms.
+    """
+
+    #: Chassis mass, wheels excluded [kg].
+    body_mass_kg: float = 8.0
+    #: Principal inertia of the chassis about its centre of mass, x y z [kg m^2].
+    body_inertia_kg_m2: tuple[float, float, float] = (0.0493, 0.0907, 0.1315)
+    #: Height of the chassis' centre of mass above the axle [m].
+    com_height_m: float = 0.03
+    #: Mass of one wheel [kg].
+    wheel_mass_kg: float = 0.25
+    #: Distance of the caster's contact ahead of H [m]; more than ``c``.
+    caster_offset_m: float = 0.22
+    #: Radius of the caster ball [m].
+    caster_radius_m: float = 0.02
+    #: Torque limit of each wheel motor [N m].
+    wheel_torque_max_nm: float = 0.5
+    #: Time constant of each wheel's speed loop when it carries half the robot [s].
+    speed_loop_time_constant_s: float = 0.03
+    #: Physics timestep [s]; the sampling period must be a whole number of them.
+    timestep_s: float = 0.005
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            values = value if isinstance(value, tuple) else (value,)
+            if len(values) != (3 if f.name == "body_inertia_kg_m2" else 1) or not all(
+                _positive(x) for x in values
+            ):
+                expected = "3 numbers > 0" if f.name == "body_inertia_kg_m2" else "a number > 0"
+                raise ConfigError(f"{f.name} = {value!r}: expected {expected}")
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Chassis and both wheels [kg]."""
+        return self.body_mass_kg + 2.0 * self.wheel_mass_kg
+
+    def wheel_damping(self, wheel_radius: float) -> float:
+        """The velocity gain ``kv`` [N m s/rad] that gives a wheel carrying half the robot
+        (its own axial inertia plus ``m r^2 / 2``) the speed-loop time constant."""
+        inertia = 0.5 * (self.wheel_mass_kg + self.total_mass_kg) * wheel_radius**2
+        return inertia / self.speed_loop_time_constant_s
+
+
+def _positive(value: object) -> bool:
+    return (
+        isinstance(value, int | float)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value > 0
+    )
+
+
+def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float) -> str:
+    """The MJCF text of the robot on a flat floor of Coulomb ``friction`` (> 0).
+
+    Geometry from ``robot`` (``wheel_radius`` r, ``axle_length`` l, ``c``); the caster must be
+    ahead of C so that the robot stands on its three contacts.
+    """
+    if not _positive(friction):
+        raise ConfigError(f"friction = {friction!r}: expected a finite number > 0")
+    if build.caster_offset_m <= robot.c:
+        raise ConfigError(
+            f"caster_offset_m = {build.caster_offset_m}: expected more than robot.c = "
+            f"{robot.c} [m] (the caster must be ahead of the centre of mass)"
+        )
+    r, half = robot.wheel_radius, 0.5 * robot.axle_length
+    if build.caster_radius_m > r:
+        raise ConfigError(
+            f"caster_radius_m = {build.caster_radius_m}: expected at most robot.wheel_radius "
+            f"= {r} [m]"
+        )
+    ixx, iyy, izz = build.body_inertia_kg_m2
+    wheel_axial = 0.5 * build.wheel_mass_kg * r**2
+    wheel_diametral = 0.25 * build.wheel_mass_kg * r**2
+    kv = build.wheel_damping(r)
+    torque = build.wheel_torque_max_nm
+    caster_z = build.caster_radius_m - r
+    wheels = "\n".join(
+        f"""      <body name="wheel_{side}" pos="0 {sign * half:.6g} 0">
+        <joint name="wheel_{side}" type="hinge" axis="0 1 0"/>
+        <inertial pos="0 0 0" mass="{build.wheel_mass_kg:.6g}"
+                  diaginertia="{wheel_diametral:.6g} {wheel_axial:.6g} {wheel_diametral:.6g}"/>
+        <geom name="tyre_{side}" type="sphere" size="{r:.6g}" condim="3"/>
+      </body>"""
+        for side, sign in (("left", 1.0), ("right", -1.0))
+    )
+    actuators = "\n".join(
+        f'    <velocity name="wheel_{side}" joint="wheel_{side}" kv="{kv:.6g}" '
+        f'forcelimited="true" forcerange="{-torque:.6g} {torque:.6g}"/>'
+        for side in ("left", "right")
+    )
+    return f"""<mujoco model="durobo">
+  <option timestep="{build.timestep_s:.6g}" integrator="implicitfast" cone="elliptic"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 1" condim="3" priority="1"
+          friction="{friction:.6g} 0 0"/>
+    <body name="base" pos="0 0 {r:.6g}">
+      <freejoint name="base"/>
+      <inertial pos="{robot.c:.6g} 0 {build.com_height_m:.6g}" mass="{build.body_mass_kg:.6g}"
+                diaginertia="{ixx:.6g} {iyy:.6g} {izz:.6g}"/>
+      <geom name="caster" type="sphere" size="{build.caster_radius_m:.6g}"
+            pos="{build.caster_offset_m:.6g} 0 {caster_z:.6g}" condim="1" priority="2"/>
+{wheels}
+    </body>
+  </worldbody>
+  <actuator>
+{actuators}
+  </actuator>
+</mujoco>
+"""

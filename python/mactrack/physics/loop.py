@@ -1,0 +1,120 @@
+"""The closed loop on the MuJoCo robot: the simulator of :mod:`mactrack.sim` with contact
+physics in place of seed eq. 6.
+
+At each sample ``k``: the pose of H is read from the simulation (with the noise of
+``[sensors]``), the controller computes a command (timed), the robot runs one period with the
+command that is due. The skid is not an input: ``eta(kT)`` is measured from the motion of H
+(seed eq. 5) and stored where :class:`~mactrack.sim.SimResult` keeps the plant's skid, so the
+metrics and figures of the built-in simulator apply unchanged. ``[skid]`` is not used.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from mactrack.config import Config
+from mactrack.metrics import compute_metrics
+from mactrack.paths import path_from_config
+from mactrack.physics.build import RobotBuild
+from mactrack.physics.plant import MujocoPlant
+from mactrack.physics.skid import FloatArray
+from mactrack.plant import limit_command
+from mactrack.sim import SimResult
+from mactrack.tracking import MacTracking, Tracker
+
+
+def simulate_physics(
+    config: Config,
+    friction: float,
+    tracker: Tracker | None = None,
+    label: str | None = None,
+    build: RobotBuild | None = None,
+    rolling_start: bool = False,
+) -> SimResult:
+    """Runs the path of ``config`` on the MuJoCo robot on a floor of Coulomb ``friction``
+    with ``tracker`` (default: the MAC controller of the configuration).
+
+    The robot starts at ``[sim]`` start, at rest, or with ``rolling_start`` already moving at
+    the reference speeds of ``t = 0``. A tracker that ``wants_eta`` is told the measured skid.
+    """
+    started = time.perf_counter()
+    tracker = tracker if tracker is not None else MacTracking.from_config(config)
+    tracker.reset()
+    steps, period = config.steps, config.controller.T
+    t = np.arange(steps + 1) * period
+    path = path_from_config(config)
+    reference = path.pose(t)
+    plant = MujocoPlant(config, friction, build)
+    v_r, w_r = path.speeds(np.zeros(1))[0]
+    speeds = limit_command(config.robot, float(v_r), float(w_r)) if rolling_start else (0.0, 0.0)
+    plant.place(np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)]),
+                speeds)
+    noise = sensor_noise(config, steps + 1)
+
+    state = np.empty((steps + 1, 3))
+    measured = np.empty((steps + 1, 3))
+    eta = np.empty(steps + 1)
+    control = np.empty((steps, 2))
+    applied = np.empty((steps, 2))
+    eta_used = np.empty(steps)
+    status = np.empty(steps, dtype=object)
+    step_time_ns = np.empty(steps)
+    clock = time.perf_counter_ns
+    for k in range(steps):
+        state[k] = plant.pose()
+        eta[k] = plant.skid_velocity()
+        measured[k] = state[k] + noise[k]
+        told = float(eta[k]) if tracker.wants_eta else None
+        before = clock()
+        command = tracker.command(k, measured[k], told)
+        step_time_ns[k] = clock() - before
+        control[k] = command
+        status[k] = tracker.last_status
+        eta_used[k] = tracker.last_eta
+        applied[k] = plant.apply(command)
+    state[steps] = plant.pose()
+    eta[steps] = plant.skid_velocity()
+    measured[steps] = state[steps] + noise[steps]
+
+    result = SimResult(
+        label=label or tracker.label,
+        config=config,
+        t=t,
+        state=state,
+        measured=measured,
+        reference=reference,
+        eta=eta,
+        control=control,
+        applied=applied,
+        eta_used=eta_used,
+        status=status.astype(str),
+        step_time_us=step_time_ns / 1000.0,
+    )
+    robot = config.robot
+    wheel = (
+        (robot.wheel_radius, robot.axle_length, robot.wheel_speed_max)
+        if robot.wheel_speed_max is not None
+        else None
+    )
+    result.metrics = compute_metrics(
+        t, state, reference, control, result.status, result.step_time_us,
+        period=period, settle_time=config.metrics.settle_time,
+        v_max=robot.v_max, w_max=robot.w_max, wheel_limit=wheel,
+    )
+    result.wall_time_s = time.perf_counter() - started
+    return result
+
+
+def sensor_noise(config: Config, samples: int) -> FloatArray:
+    """The noise of ``[sensors]`` on ``[x, y, theta]`` at each sample (zeros without it),
+    drawn as :func:`mactrack.sim.simulate` draws it, so both see the same sequence."""
+    sensors = config.sensors
+    if sensors is None:
+        return np.zeros((samples, 3))
+    rng = np.random.default_rng(sensors.seed)
+    scale = np.array([sensors.position_noise, sensors.position_noise,
+                      math.radians(sensors.heading_noise_deg)])
+    return rng.standard_normal((samples, 3)) * scale

@@ -1,0 +1,104 @@
+"""The robot of :mod:`mactrack.physics.build` simulated by MuJoCo, seen as the controller sees
+a robot: a pose of H in, a command ``(v, w)`` out, one sampling period per command.
+
+A command becomes wheel angular-speed targets through the robot's r and l (seed eq. 2-3):
+``omega_r = (v + w l / 2) / r``, ``omega_l = (v - w l / 2) / r``, after the robot's own limits
+and the input delay of ``[plant]``. The wheel-speed loops and the contacts decide what the robot
+then does; the heading is kept continuous (no wrap), as the simulated plant of
+:mod:`mactrack.plant` keeps it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import mujoco
+import numpy as np
+
+from mactrack.config import Config
+from mactrack.errors import ConfigError
+from mactrack.metrics import wrap_angle
+from mactrack.physics.build import RobotBuild, robot_mjcf
+from mactrack.physics.skid import FloatArray, heading_from_quaternion, lateral_skid_velocity
+from mactrack.plant import limit_command
+
+#: How long the robot stands on the floor, wheels held, before the run starts [s].
+SETTLE_TIME_S = 0.5
+
+
+class MujocoPlant:
+    """The robot on a floor of Coulomb ``friction``; :meth:`apply` runs one period."""
+
+    def __init__(self, config: Config, friction: float, build: RobotBuild | None = None) -> None:
+        self.build = build if build is not None else RobotBuild()
+        self.robot = config.robot
+        self.friction = friction
+        self.model = mujoco.MjModel.from_xml_string(robot_mjcf(self.robot, self.build, friction))
+        self.data = mujoco.MjData(self.model)
+        period = config.controller.T
+        self.substeps = int(round(period / self.build.timestep_s))
+        if self.substeps < 1 or abs(self.substeps * self.build.timestep_s - period) > 1e-9:
+            raise ConfigError(
+                f"timestep_s = {self.build.timestep_s}: expected controller.T = {period} [s] to "
+                "be a whole number of physics timesteps"
+            )
+        self._delay_steps = config.plant.delay_steps
+        self._queue: deque[tuple[float, float]] = deque()
+        self._heading = 0.0
+        self._left = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_left")
+        self._right = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_right")
+        left_joint = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "wheel_left")
+        right_joint = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "wheel_right")
+        self._wheel_dofs = (int(self.model.jnt_dofadr[left_joint]),
+                            int(self.model.jnt_dofadr[right_joint]))
+
+    def place(self, pose: FloatArray, speeds: tuple[float, float] = (0.0, 0.0)) -> None:
+        """Sets the robot down with H at ``pose = [x, y, theta]``, lets it settle on its
+        contacts for :data:`SETTLE_TIME_S` with the wheels held, then (when ``speeds`` are not
+        zero) gives the base and the wheels the rolling motion of ``speeds = (v, w)``."""
+        mujoco.mj_resetData(self.model, self.data)
+        x, y, theta = (float(p) for p in pose)
+        self.data.qpos[0:3] = (x, y, self.robot.wheel_radius)
+        self.data.qpos[3:7] = (math.cos(0.5 * theta), 0.0, 0.0, math.sin(0.5 * theta))
+        self.data.ctrl[:] = 0.0
+        mujoco.mj_step(self.model, self.data, int(round(SETTLE_TIME_S / self.build.timestep_s)))
+        yaw = heading_from_quaternion(self.data.qpos[3:7])
+        self._heading = theta + float(wrap_angle(yaw - theta))
+        v, w = speeds
+        if v or w:
+            self.data.qvel[0:3] = (v * math.cos(yaw), v * math.sin(yaw), 0.0)
+            self.data.qvel[3:6] = (0.0, 0.0, w)
+            left, right = self._wheel_targets(v, w)
+            self.data.qvel[self._wheel_dofs[0]] = left
+            self.data.qvel[self._wheel_dofs[1]] = right
+            self.data.ctrl[self._left] = left
+            self.data.ctrl[self._right] = right
+        self._queue = deque([(v, w)] * self._delay_steps)
+
+    def pose(self) -> FloatArray:
+        """``[x_H, y_H, theta]`` now [m, m, rad], the heading continuous across +-pi."""
+        yaw = heading_from_quaternion(self.data.qpos[3:7])
+        self._heading += float(wrap_angle(yaw - self._heading))
+        return np.array([self.data.qpos[0], self.data.qpos[1], self._heading])
+
+    def skid_velocity(self) -> float:
+        """The lateral skid velocity of H now, seed eq. 5 [m/s] (positive to the right)."""
+        heading = heading_from_quaternion(self.data.qpos[3:7])
+        return float(lateral_skid_velocity(self.data.qvel[0:2], heading))
+
+    def apply(self, command: tuple[float, float]) -> tuple[float, float]:
+        """Receives a command, runs one sampling period with the command due now
+        (``[plant].delay_steps`` samples old, within the robot's limits) and returns it."""
+        self._queue.append(limit_command(self.robot, *command))
+        v, w = self._queue.popleft()
+        left, right = self._wheel_targets(v, w)
+        self.data.ctrl[self._left] = left
+        self.data.ctrl[self._right] = right
+        mujoco.mj_step(self.model, self.data, self.substeps)
+        return v, w
+
+    def _wheel_targets(self, v: float, w: float) -> tuple[float, float]:
+        """``(omega_l, omega_r)`` [rad/s] of seed eq. 2-3 for ``(v, w)``."""
+        half, r = 0.5 * self.robot.axle_length, self.robot.wheel_radius
+        return (v - w * half) / r, (v + w * half) / r

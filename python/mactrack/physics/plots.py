@@ -1,0 +1,76 @@
+"""Figures of the physics runs: the skid the contacts produced against the skid the
+controllers assumed, and (through :func:`mactrack.plots.plot_path`) the paths.
+
+Each function takes the results to draw and an optional ``axes``, draws into them (or into a
+new figure) and returns the figure; nothing here calls ``show()``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from mactrack.plots import plot_path  # noqa: E402
+from mactrack.sim import SimResult  # noqa: E402
+
+
+def plot_skid(results: Sequence[SimResult], title: str,
+              axes: Sequence[Axes] | None = None) -> Figure:
+    """The lateral skid velocity of each run (seed eq. 5, measured on the physics, solid) and
+    the skid each controller assumed (``last_eta``, dashed; drawn for the controllers that
+    assumed any): the whole run above, the part after ``settle_time`` below, in mm/s."""
+    if axes is None:
+        fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.0), layout="constrained")
+    else:
+        fig = axes[0].figure  # type: ignore[assignment]
+    ax_all, ax_settled = axes
+    settle = results[0].config.metrics.settle_time
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, result in enumerate(results):
+        color = colors[i % len(colors)]
+        settled = result.t >= settle
+        eta_mm = result.eta * 1e3
+        used_mm = result.eta_used * 1e3
+        assumes = bool(np.any(result.eta_used != 0.0))
+        for ax, keep in ((ax_all, np.ones_like(settled)), (ax_settled, settled)):
+            ax.plot(result.t[keep], eta_mm[keep], color=color, lw=1.0,
+                    label=f"{result.label}: measured")
+            if assumes:
+                ax.plot(result.t[:-1][keep[:-1]], used_mm[keep[:-1]], color=color, lw=1.0,
+                        ls="--", label=f"{result.label}: assumed")
+    ax_all.axvline(settle, color="0.5", ls=":", lw=0.8)
+    for ax in (ax_all, ax_settled):
+        ax.set_ylabel("eta [mm/s]")
+        ax.grid(True, alpha=0.3)
+    ax_settled.set_xlabel("t [s]")
+    ax_all.set_title(f"{title}: lateral skid velocity (positive to the right)")
+    ax_settled.set_title(f"after settle_time = {settle:g} s", fontsize="medium")
+    ax_all.legend(loc="best", fontsize="small")
+    return fig
+
+
+def save_physics_figures(results_by_friction: Mapping[float, Sequence[SimResult]],
+                         out_dir: Path) -> list[Path]:
+    """Writes, for each friction ``MU``, ``physics-path-muMU.png`` (the paths of H against the
+    reference) and ``physics-skid-muMU.png`` (:func:`plot_skid`)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for friction, results in results_by_friction.items():
+        title = f"friction {friction:g}"
+        path_fig = plot_path(results)
+        path_fig.axes[0].set_title(f"{title}: path of H")
+        for stem, fig in (("path", path_fig), ("skid", plot_skid(results, title))):
+            path = out_dir / f"physics-{stem}-mu{friction:g}.png"
+            fig.savefig(path, dpi=120)
+            plt.close(fig)
+            written.append(path)
+    return written

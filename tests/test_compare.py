@@ -1,0 +1,144 @@
+"""``mactrack compare`` on shortened runs: the JSON rows, the Markdown table, the figure, the
+progress lines and the argument errors."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import io
+import json
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+from matplotlib.image import imread
+
+from mactrack.cli import main
+from mactrack.commands.compare import CONTROLLERS, markdown_report, plot_comparison
+from mactrack.metrics import METRIC_KEYS
+
+needs_casadi = pytest.mark.skipif(importlib.util.find_spec("casadi") is None,
+                                  reason="the NMPC peers need casadi (the peers extra)")
+
+SCENARIOS = ("fig8-skid", "fig8-delay")
+DURATION_S = "4"
+TOLD_ETA = {"mac-known", "mac-pose-literal", "nmpc-oracle"}
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        status = main(["compare", "--out", str(out), "--scenarios", *SCENARIOS,
+                       "--duration", DURATION_S])
+    return status, out, printed.getvalue().splitlines()
+
+
+@needs_casadi
+def test_compare_writes_one_row_per_run_with_every_metric(compared):
+    status, out, _ = compared
+    assert status == 0
+    rows = json.loads((out / "compare.json").read_text())
+    expected = [(s, c) for s in SCENARIOS for c in CONTROLLERS
+                if c != "mac-d0" or s == "fig8-delay"]
+    assert [(r["scenario"], r["controller"]) for r in rows] == expected
+    for row in rows:
+        assert set(row) == {"scenario", "controller", "knows_eta", *METRIC_KEYS}
+        assert row["knows_eta"] == (row["controller"] in TOLD_ETA)
+        assert set(row["step_time_us"]) == {"median", "p99", "max"}
+        assert row["rms_pos_settled"] <= row["max_pos_settled"]
+        assert np.isfinite(row["rms_pos_settled"])
+
+
+@needs_casadi
+def test_mac_told_the_delay_beats_mac_not_told(compared):
+    _, out, _ = compared
+    rows = {(r["scenario"], r["controller"]): r
+            for r in json.loads((out / "compare.json").read_text())}
+    assert (rows["fig8-delay", "mac"]["rms_pos_settled"]
+            < rows["fig8-delay", "mac-d0"]["rms_pos_settled"])
+
+
+@needs_casadi
+def test_compare_writes_the_markdown_table(compared):
+    _, out, _ = compared
+    rows = json.loads((out / "compare.json").read_text())
+    table = (out / "compare.md").read_text()
+    lines = table.splitlines()
+    assert lines[0].startswith("| scenario | controller | knows eta? | rms_pos_settled [mm]")
+    body = [line for line in lines[2:] if line.startswith("| ")]
+    assert len(body) == len(rows)
+    for line, row in zip(body, rows, strict=True):
+        cells = [cell.strip() for cell in line.strip("|").split("|")]
+        assert cells[:3] == [row["scenario"], row["controller"],
+                             "yes" if row["knows_eta"] else "no"]
+        assert float(cells[3]) == pytest.approx(row["rms_pos_settled"] * 1e3, rel=5e-3)
+        assert int(cells[5]) == row["solver_failures"]
+    assert "- nmpc: " in table and "- nmpc-oracle: " in table
+
+
+@needs_casadi
+def test_compare_writes_a_figure_that_decodes(compared):
+    _, out, _ = compared
+    image = imread(out / "compare.png")
+    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
+    assert float(np.std(image[..., :3])) > 0.01  # not blank
+
+
+@needs_casadi
+def test_compare_prints_one_line_per_run(compared):
+    _, out, printed = compared
+    rows = json.loads((out / "compare.json").read_text())
+    runs = [line for line in printed if line.startswith(SCENARIOS)]
+    assert len(runs) == len(rows)
+    for line, row in zip(runs, rows, strict=True):
+        assert line.split()[:2] == [row["scenario"], row["controller"]]
+        assert "rms_pos_settled" in line
+
+
+def test_compare_runs_only_the_controllers_asked_for(tmp_path):
+    status = main(["compare", "--out", str(tmp_path), "--scenarios", "fig8-noslip",
+                   "--controllers", "mac", "kanayama", "mac-d0", "--duration", "2"])
+    rows = json.loads((tmp_path / "compare.json").read_text())
+    assert status == 0
+    # mac-d0 has no row where the controller is told no delay
+    assert [r["controller"] for r in rows] == ["mac", "kanayama"]
+    assert "nmpc" not in (tmp_path / "compare.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "arguments, named",
+    [
+        (["--scenarios", "fig8-ice"], "--scenarios"),
+        (["--controllers", "lqr"], "--controllers"),
+        (["--duration", "-1"], "--duration"),
+    ],
+)
+def test_bad_arguments_are_named(tmp_path, capsys, arguments, named):
+    status = main(["compare", "--out", str(tmp_path), *arguments])
+    assert status == 2
+    assert named in capsys.readouterr().err
+
+
+def test_plot_comparison_draws_into_a_given_axes():
+    rows = [
+        {"scenario": "a", "controller": "mac", "knows_eta": False, "rms_pos_settled": 1e-5},
+        {"scenario": "a", "controller": "nmpc", "knows_eta": False, "rms_pos_settled": 2e-2},
+    ]
+    figure = Figure()
+    ax = figure.add_subplot()
+    assert plot_comparison(rows, ax=ax) is figure
+    assert len(ax.patches) == 2 and ax.get_yscale() == "log"
+    heights = sorted(p.get_height() for p in ax.patches)
+    assert heights == pytest.approx([1e-2, 20.0])
+
+
+def test_markdown_report_gives_the_step_time_ratio():
+    def row(controller: str, median_us: float) -> dict:
+        return {"scenario": "a", "controller": controller, "knows_eta": False,
+                "rms_pos_settled": 1e-3, "max_pos_settled": 2e-3, "solver_failures": 0,
+                "step_time_us": {"median": median_us}}
+
+    table = markdown_report([row("mac", 2.0), row("nmpc", 3000.0)])
+    assert "- nmpc: 1500x" in table

@@ -1,0 +1,229 @@
+"""The MuJoCo robot: its model, the skid its contacts produce, the closed loop and the
+``mactrack physics`` command."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+import matplotlib.image as mpimg  # noqa: E402
+
+from mactrack.cli import main  # noqa: E402
+from mactrack.config import Config, config_from_dict  # noqa: E402
+from mactrack.errors import ConfigError  # noqa: E402
+from mactrack.metrics import METRIC_KEYS  # noqa: E402
+from mactrack.physics import (  # noqa: E402
+    MujocoPlant,
+    RobotBuild,
+    heading_from_quaternion,
+    lateral_skid_velocity,
+    robot_mjcf,
+    simulate_physics,
+)
+from mactrack.scenarios import scenario_config  # noqa: E402
+from mactrack.tracking import MacTracking  # noqa: E402
+
+SHORT_FIG8 = {
+    "path": {"kind": "figure8", "size": 2.0, "period": 40.0},
+    "sim": {"duration": 8.0, "start": [0.0, 0.0], "start_heading_deg": 30.0},
+    "metrics": {"settle_time": 4.0},
+}
+
+
+def drive(friction: float, v: float, w: float, seconds: float,
+          config: Config | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Holds the command ``(v, w)`` from rest; the skid and the pose after each period."""
+    plant = MujocoPlant(config or scenario_config("fig8-noslip"), friction)
+    plant.place(np.zeros(3))
+    eta, poses = [], [plant.pose()]
+    for _ in range(int(round(seconds / 0.1))):
+        plant.apply((v, w))
+        eta.append(plant.skid_velocity())
+        poses.append(plant.pose())
+    return np.array(eta), np.array(poses)
+
+
+# --------------------------------------------------------------------------- the model
+
+
+def test_model_takes_its_geometry_from_the_robot_section() -> None:
+    config = config_from_dict({"robot": {"wheel_radius": 0.06, "axle_length": 0.40, "c": 0.08}})
+    build = RobotBuild()
+    model = mujoco.MjModel.from_xml_string(robot_mjcf(config.robot, build, 0.3))
+    assert model.nu == 2 and model.nq == 7 + 2
+    free, hinge = mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_HINGE
+    assert list(model.jnt_type) == [free, hinge, hinge]
+    for side, y in (("left", 0.20), ("right", -0.20)):
+        body = model.body(f"wheel_{side}")
+        np.testing.assert_allclose(body.pos, [0.0, y, 0.0], atol=1e-12)
+        assert model.geom(f"tyre_{side}").size[0] == pytest.approx(0.06)
+        np.testing.assert_allclose(model.actuator(f"wheel_{side}").forcerange,
+                                   [-build.wheel_torque_max_nm, build.wheel_torque_max_nm])
+    base = model.body("base")
+    np.testing.assert_allclose(base.ipos, [0.08, 0.0, build.com_height_m], atol=1e-12)
+    assert float(np.sum(model.body_mass)) == pytest.approx(build.total_mass_kg)
+    assert model.geom("floor").friction[0] == pytest.approx(0.3)
+
+
+def test_robot_stands_on_two_tyres_and_a_frictionless_caster() -> None:
+    plant = MujocoPlant(scenario_config("fig8-noslip"), friction=0.7)
+    plant.place(np.array([1.0, -2.0, math.radians(120.0)]))
+    np.testing.assert_allclose(plant.pose(), [1.0, -2.0, math.radians(120.0)], atol=1e-4)
+    model, data = plant.model, plant.data
+    contacts = {}
+    for contact in data.contact[: data.ncon]:
+        names = {model.geom(contact.geom1).name, model.geom(contact.geom2).name}
+        contacts[(names - {"floor"}).pop()] = contact
+    assert set(contacts) == {"tyre_left", "tyre_right", "caster"}
+    assert contacts["caster"].dim == 1
+    for tyre in ("tyre_left", "tyre_right"):
+        assert contacts[tyre].dim == 3
+        assert contacts[tyre].friction[0] == pytest.approx(0.7)
+
+
+def test_bad_build_and_friction_name_the_argument() -> None:
+    robot = scenario_config("fig8-noslip").robot
+    with pytest.raises(ConfigError, match="body_mass_kg"):
+        RobotBuild(body_mass_kg=0.0)
+    with pytest.raises(ConfigError, match="body_inertia_kg_m2"):
+        RobotBuild(body_inertia_kg_m2=(0.1, 0.1))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="friction"):
+        robot_mjcf(robot, RobotBuild(), -0.1)
+    with pytest.raises(ConfigError, match="caster_offset_m"):
+        robot_mjcf(robot, RobotBuild(caster_offset_m=0.05), 1.0)
+    with pytest.raises(ConfigError, match="timestep_s"):
+        MujocoPlant(scenario_config("fig8-noslip"), 1.0, RobotBuild(timestep_s=0.003))
+
+
+# --------------------------------------------------------------------------- skid measurement
+
+
+def test_lateral_skid_velocity_is_eq5_positive_to_the_right() -> None:
+    # heading east: the robot's right is -y; heading north: its right is +x
+    assert lateral_skid_velocity([0.0, -1.0], 0.0) == pytest.approx(1.0)
+    assert lateral_skid_velocity([1.0, 0.0], math.pi / 2) == pytest.approx(1.0)
+    assert lateral_skid_velocity([2.0, 0.0], 0.0) == pytest.approx(0.0)
+    headings = np.array([0.3, -2.0, 3.0])
+    forward = np.stack([np.cos(headings), np.sin(headings)], axis=-1)
+    np.testing.assert_allclose(lateral_skid_velocity(forward, headings), 0.0, atol=1e-15)
+    for heading in (0.0, 1.0, -2.5, math.pi):
+        q = [math.cos(heading / 2), 0.0, 0.0, math.sin(heading / 2)]
+        assert math.remainder(heading_from_quaternion(q) - heading, 2 * math.pi) == (
+            pytest.approx(0.0, abs=1e-12)
+        )
+
+
+def test_high_friction_drives_straight_and_turns_without_skid() -> None:
+    eta, poses = drive(1.0, 0.4, 0.0, 3.0)
+    assert np.max(np.abs(eta)) < 1e-4
+    assert abs(poses[-1, 1]) < 1e-4 and abs(poses[-1, 2]) < 1e-4
+    assert poses[-1, 0] == pytest.approx(0.4 * 3.0, rel=0.05)  # less the start from rest
+
+    eta, poses = drive(1.0, 0.3, 0.5, 3.0)
+    assert np.max(np.abs(eta[10:])) < 0.003  # contact creep only: a few mm/s
+    yaw_rate = (poses[-1, 2] - poses[-11, 2]) / 1.0
+    assert yaw_rate == pytest.approx(0.5, rel=0.06)
+
+
+def test_low_friction_turn_skids_outwards() -> None:
+    # a_lat = v w = 1 m/s^2: below the grip of friction 1, above that of 0.05
+    # (the tyres carry ~57 % of the weight: limit ~0.28 m/s^2)
+    grip, _ = drive(1.0, 0.5, 2.0, 3.0)
+    slide, _ = drive(0.05, 0.5, 2.0, 3.0)
+    assert np.mean(np.abs(grip[-10:])) < 0.02
+    assert np.mean(slide[-10:]) > 0.1  # outwards: to the right of a left turn
+    assert np.mean(slide[-10:]) > 10 * np.mean(np.abs(grip[-10:]))
+
+
+def test_skid_sets_in_at_the_coulomb_limit() -> None:
+    # circle of radius 1 m at friction 0.1: the tyres hold ~0.56 m/s^2
+    below, _ = drive(0.1, 0.6, 0.6, 3.0)  # 0.36 m/s^2
+    above, _ = drive(0.1, 0.8, 0.8, 3.0)  # 0.64 m/s^2
+    assert np.mean(below[-10:]) < 0.01
+    assert np.mean(above[-10:]) > 0.02
+
+
+def test_heading_stays_continuous_through_a_spin() -> None:
+    _, poses = drive(1.0, 0.0, 2.0, 4.0)
+    assert np.all(np.diff(poses[3:, 2]) > 0)
+    assert poses[-1, 2] > 2 * math.pi
+
+
+# --------------------------------------------------------------------------- closed loop
+
+
+@pytest.mark.parametrize("skid", ["ignore", "estimate"])
+def test_short_closed_loop_runs_on_high_friction(skid: str) -> None:
+    config = config_from_dict(SHORT_FIG8).with_changes({"controller": {"skid": skid}})
+    result = simulate_physics(config, 1.0, MacTracking.from_config(config))
+    assert set(METRIC_KEYS) <= set(result.metrics)
+    assert result.metrics["solver_failures"] == 0
+    np.testing.assert_allclose(result.state[0], [0.0, 0.0, math.radians(30.0)], atol=1e-4)
+    assert np.all(np.isfinite(result.eta)) and np.all(np.isfinite(result.eta_used))
+    assert result.metrics["max_pos"] < 0.2
+    assert result.t[-1] / result.wall_time_s > 10  # faster than real time, with margin
+    if skid == "ignore":
+        assert np.all(result.eta_used == 0.0)
+        assert result.metrics["rms_pos_settled"] < 0.005
+    else:
+        assert np.any(result.eta_used != 0.0)
+
+
+def test_sensor_noise_reaches_the_controller_not_the_errors() -> None:
+    noisy = dict(SHORT_FIG8, sensors={"position_noise": 0.01, "heading_noise_deg": 1.0,
+                                      "seed": 3})
+    result = simulate_physics(config_from_dict(noisy), 1.0)
+    noise = result.measured - result.state
+    assert np.std(noise[:, 0]) == pytest.approx(0.01, rel=0.2)
+    assert np.std(noise[:, 2]) == pytest.approx(math.radians(1.0), rel=0.2)
+
+
+# --------------------------------------------------------------------------- the command
+
+
+def _write_config(tmp_path: Path) -> Path:
+    path = tmp_path / "short.toml"
+    path.write_text(
+        '[path]\nkind = "figure8"\nsize = 2.0\nperiod = 40.0\n'
+        '[sim]\nduration = 8.0\nstart = [0.0, 0.0]\nstart_heading_deg = 30.0\n'
+        "[metrics]\nsettle_time = 4.0\n",
+        encoding="utf-8",
+    )
+    return path
+
+
+def test_command_writes_rows_and_figures(tmp_path: Path,
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    code = main(["physics", "--friction", "0.3", "--config", str(_write_config(tmp_path)),
+                 "--out", str(out)])
+    assert code == 0
+    progress = [line for line in capsys.readouterr().out.splitlines()
+                if line.startswith("friction")]
+    assert len(progress) == 3
+    rows = json.loads((out / "physics.json").read_text(encoding="utf-8"))
+    assert [(r["friction"], r["skid"], r["controller"]) for r in rows] == [
+        (0.3, "ignore", "mac"), (0.3, "estimate", "mac"), (0.3, None, "kanayama")
+    ]
+    for row in rows:
+        assert set(METRIC_KEYS) <= set(row)
+        assert row["realtime_factor"] > 1.0
+        assert math.isfinite(row["rms_eta_settled"])
+    for stem in ("path", "skid"):
+        image = mpimg.imread(out / f"physics-{stem}-mu0.3.png")
+        assert image.ndim == 3 and image.shape[0] > 200 and image.shape[1] > 200
+        gray = image[..., :3].mean(axis=-1)
+        assert np.mean(gray < 0.9) > 0.01  # drawn on, not blank
+
+
+def test_command_rejects_a_bad_friction(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["physics", "--friction", "-1"])
+    assert exit_info.value.code == 2
+    assert "--friction" in capsys.readouterr().err
