@@ -16,7 +16,7 @@ use crate::bounds::InputBounds;
 /// Settings of the solve; the defaults suit the controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
-    /// Largest number of Gauss-Newton iterations. Default 20.
+    /// Largest number of Gauss-Newton iterations. Default 50.
     pub max_iterations: u32,
     /// The solve has converged when the error left after a step, estimated from the
     /// contraction of the last two steps, is below `step_tolerance * (1 + |u|)` (input units,
@@ -33,7 +33,7 @@ pub struct SolverSettings {
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 20,
+            max_iterations: 50,
             step_tolerance: 1e-10,
             residual_tolerance: 1e-14,
             singular_tolerance: 1e-14,

@@ -93,11 +93,11 @@ def test_commands_are_finite_and_limited_for_any_pose(label):
 
 @needs_casadi
 def test_nmpc_plan_respects_the_bounds_and_wheel_constraints():
-    from mactrack.peers.nmpc import NmpcProblem, NmpcWeights
+    from mactrack.peers.nmpc import TUNED_WEIGHTS, NmpcProblem
 
     robot = config_from_dict({"robot": {"wheel_speed_max": WHEEL_SPEED_MAX}}).robot
     horizon = 6
-    problem = NmpcProblem(0.1, horizon, NmpcWeights(), robot, max_iterations=200)
+    problem = NmpcProblem(0.1, horizon, TUNED_WEIGHTS[False], robot, max_iterations=200)
     # the reference runs away fast: the unconstrained optimum is far outside the limits
     poses = np.array([[0.5 * (i + 1), 0.5 * (i + 1), 1.0] for i in range(horizon)])
     speeds = np.tile([3.0, 8.0], (horizon, 1))

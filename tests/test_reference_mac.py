@@ -26,8 +26,8 @@ STEPS = 4
 
 
 def _command(controller, pose, r0, r1, eta) -> np.ndarray:
-    """One call of the core, with the checks every call must pass: two finite floats inside the
-    input set and a status from the contract."""
+    """One call of the core, with the checks every call must pass: two finite floats and a status
+    from the contract."""
     v, w = controller.step(pose, r0, r1, eta=eta)
     assert isinstance(v, float) and isinstance(w, float)
     assert math.isfinite(v) and math.isfinite(w)
@@ -83,8 +83,7 @@ def test_skid_ignore_uses_eta_zero(cfg, track):
     law = ref.ReferenceMac(cfg)
 
     def decide(pose, r0, r1, _):
-        v, w = controller.step(pose, r0, r1)
-        u = np.array([v, w])
+        u = _command(controller, pose, r0, r1, None)
         problem = law.problem(pose, r0, r1)
         _assert_matches(ref.minimise(problem), problem, u)
         law.issue(u, pose)

@@ -115,6 +115,28 @@ def test_reference_minimiser_is_not_beaten_by_a_grid(cfg, track):
     assert solution.cost <= best_on_grid * (1 + 1e-9) + 1e-15
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    st.one_of(mac_configs(), mac_configs(wheel_limit=True)),
+    tracks(offset=0.3, heading_offset=1.0),
+)
+def test_reference_minimiser_meets_the_kkt_conditions(cfg, track):
+    """At the minimiser the gradient of the cost is balanced by the active constraints with
+    non-negative multipliers, to rounding level: what makes a 1e-9 comparison meaningful."""
+    problem = ref.ReferenceMac(cfg).problem(
+        track.pose, track.reference(cfg.delay_steps, cfg.T),
+        track.reference(cfg.delay_steps + 1, cfg.T), track.eta,
+    )
+    solution = ref.minimise(problem)
+    rows, bounds = ref.input_constraints(cfg, solution.wheel_limited)
+    active = rows[bounds - rows @ solution.u <= 1e-12 * bounds]
+    gradient = problem.gradient(solution.u)
+    multipliers = np.linalg.lstsq(active.T, -gradient, rcond=None)[0]
+    assert np.all(multipliers >= -1e-12)
+    unbalanced = np.max(np.abs(gradient + active.T @ multipliers))
+    assert unbalanced <= 1e-13 * max(1.0, np.max(np.abs(gradient)))
+
+
 @pytest.mark.parametrize("output", ["point", "pose"])
 def test_reference_law_is_invariant_to_heading_turns(output):
     """Headings offset by multiples of 2 pi, or straddling +-pi, give the same minimiser."""

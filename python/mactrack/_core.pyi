@@ -57,7 +57,7 @@ class MacController:
         wheel_radius: float = 0.05,
         axle_length: float = 0.3,
         wheel_speed_max: float | None = None,
-        max_iterations: int = 20,
+        max_iterations: int = 50,
         step_tolerance: float = 1e-10,
         position_noise: float = 1e-6,
         heading_noise: float = 1.7453292519943295e-6,

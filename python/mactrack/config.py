@@ -80,7 +80,7 @@ class ControllerConfig:
         "3 numbers [1/m, 1/m, 1/rad], the first two > 0, the third >= 0",
     )
     max_iterations: int = _spec(
-        20, "int", lambda n: 1 <= n <= 1000, "an integer with 1 <= max_iterations <= 1000"
+        50, "int", lambda n: 1 <= n <= 1000, "an integer with 1 <= max_iterations <= 1000"
     )
     rho: float = _spec(0.2, "float", _positive, "a number > 0 [m/s] (the skid bound of eq. 5)")
 

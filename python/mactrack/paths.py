@@ -143,17 +143,29 @@ class Waypoints(ReferencePath):
         self.speed = speed
         u = np.linspace(0.0, self.knots[-1], samples_per_segment * (len(self.points) - 1) + 1)
         rate = np.linalg.norm(self._derivative(u, 1), axis=1)
-        arc = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(u))])
-        self._u_table, self._s_table = u, arc
+        middle = np.linalg.norm(self._derivative(0.5 * (u[1:] + u[:-1]), 1), axis=1)
+        # arc length by Simpson's rule on each interval
+        pieces = (rate[:-1] + 4.0 * middle + rate[1:]) * np.diff(u) / 6.0
+        arc = np.concatenate([[0.0], np.cumsum(pieces)])
+        self._u_table, self._s_table, self._du_ds = u, arc, 1.0 / rate
         self.length = float(arc[-1])
         self.duration = self.length / speed
         end = self._derivative(np.array([self.knots[-1]]), 1)[0]
         self._final_heading = math.atan2(end[1], end[0])
 
     def _parameter(self, t: ArrayLike) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """The spline parameter at arc length ``speed * t`` (cubic Hermite interpolation of
+        the table, with ``du/ds = 1 / |p'(u)|`` at its nodes), and whether the path moves."""
         s = self.speed * np.asarray(t, dtype=float)
         moving = (s >= 0) & (s < self.length)
-        u = np.interp(np.clip(s, 0.0, self.length), self._s_table, self._u_table)
+        s = np.clip(s, 0.0, self.length)
+        table_s, table_u, slope = self._s_table, self._u_table, self._du_ds
+        i = np.clip(np.searchsorted(table_s, s, side="right") - 1, 0, len(table_s) - 2)
+        h = table_s[i + 1] - table_s[i]
+        x = (s - table_s[i]) / h
+        h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
+        h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
+        u = h00 * table_u[i] + h10 * h * slope[i] + h01 * table_u[i + 1] + h11 * h * slope[i + 1]
         return u, moving
 
     def _derivative(self, u: FloatArray, order: int) -> FloatArray:

@@ -80,7 +80,7 @@ impl PyMacController {
         *, T = 0.1, order = 3, epsilon = 0.5, output = "point", c = 0.1,
         pose_weights = (1.0, 1.0, 1.0), reference = "tracking", prediction = "measured",
         crab = true, skid = "ignore", skid_rate = "extrapolate", delay_steps = 0, v_max = 1.0, w_max = 3.0,
-        wheel_radius = 0.05, axle_length = 0.3, wheel_speed_max = None, max_iterations = 20,
+        wheel_radius = 0.05, axle_length = 0.3, wheel_speed_max = None, max_iterations = 50,
         step_tolerance = 1e-10, position_noise = 1e-6, heading_noise = 1.7453292519943295e-6,
         eta_noise = 0.001, eta_rate_noise = 0.003, eta_jerk_noise = 0.02,
         position_process_noise = 0.0001, heading_process_noise = 0.0001, rho = 0.2
@@ -197,12 +197,12 @@ impl PyMacController {
         pose: &Bound<'_, PyAny>,
         reference_now: &Bound<'_, PyAny>,
         reference_next: &Bound<'_, PyAny>,
-        eta: Option<f64>,
+        eta: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(f64, f64)> {
         let pose = vector::<3>(pose, "pose")?;
         let now = vector::<3>(reference_now, "reference_now")?;
         let next = vector::<3>(reference_next, "reference_next")?;
-        let eta = eta.map(|e| scalar(e, "eta")).transpose()?;
+        let eta = eta.filter(|e| !e.is_none()).map(|e| scalar(e, "eta")).transpose()?;
         let result = self.tracker.step(&pose, &now, &next, eta).map_err(to_py)?;
         self.last = Some(result);
         Ok((result.step.control[0], result.step.control[1]))

@@ -52,13 +52,25 @@ pub fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f
     Ok(values)
 }
 
-/// A finite float, or a `ValueError` naming the argument.
-pub fn scalar(value: f64, name: &str) -> PyResult<f64> {
+/// A finite float from any real number, or a `ValueError` naming the argument.
+pub fn scalar(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    let value: f64 = obj.extract().map_err(|_| {
+        PyValueError::new_err(format!("{name} = {}: expected a finite number", describe(obj)))
+    })?;
     if value.is_finite() {
         Ok(value)
     } else {
         Err(PyValueError::new_err(format!("{name} = {value}: expected a finite number")))
     }
+}
+
+/// An integer from any Python integer, or a `ValueError` naming the argument.
+pub fn integer(obj: &Bound<'_, PyAny>, name: &str, expected: &str) -> PyResult<i64> {
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(PyValueError::new_err(format!("{name} = {}: expected {expected}", describe(obj))));
+    }
+    obj.extract::<i64>()
+        .map_err(|_| PyValueError::new_err(format!("{name} = {}: expected {expected}", describe(obj))))
 }
 
 /// Finite floats of any length from a 1-D array or a sequence.

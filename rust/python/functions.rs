@@ -4,7 +4,7 @@ use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use super::convert::{floats, scalar, vector};
+use super::convert::{floats, integer, scalar, vector};
 use super::errors::to_py;
 use crate::model::SkiddingUnicycle;
 use crate::plant::{exact_unicycle_step, rk4_period};
@@ -38,14 +38,15 @@ fn taylor_step<'py>(
     py: Python<'py>,
     state: &Bound<'py, PyAny>,
     control: &Bound<'py, PyAny>,
-    eta: f64,
-    T: f64,
-    order: i64,
+    eta: &Bound<'py, PyAny>,
+    T: &Bound<'py, PyAny>,
+    order: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let x = vector::<3>(state, "state")?;
     let u = vector::<2>(control, "control")?;
     let eta = scalar(eta, "eta")?;
-    let order = order_argument(order)?;
+    let T = scalar(T, "T")?;
+    let order = order_argument(integer(order, "order", "an integer 1 <= order <= 20")?)?;
     let next = crate::taylor::taylor_step(&SkiddingUnicycle, &x, &u, eta, T, order).map_err(to_py)?;
     Ok(PyArray1::from_slice(py, &next))
 }
@@ -58,12 +59,13 @@ fn exact_step<'py>(
     py: Python<'py>,
     state: &Bound<'py, PyAny>,
     control: &Bound<'py, PyAny>,
-    eta: f64,
-    T: f64,
+    eta: &Bound<'py, PyAny>,
+    T: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let x = vector::<3>(state, "state")?;
     let u = vector::<2>(control, "control")?;
     let eta = scalar(eta, "eta")?;
+    let T = scalar(T, "T")?;
     check_period(T).map_err(to_py)?;
     Ok(PyArray1::from_slice(py, &exact_unicycle_step(&x, &u, eta, T)))
 }
@@ -78,11 +80,12 @@ fn plant_step<'py>(
     state: &Bound<'py, PyAny>,
     control: &Bound<'py, PyAny>,
     eta_samples: &Bound<'py, PyAny>,
-    T: f64,
+    T: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let x = vector::<3>(state, "state")?;
     let u = vector::<2>(control, "control")?;
     let samples = floats(eta_samples, "eta_samples")?;
+    let T = scalar(T, "T")?;
     let next = rk4_period(&SkiddingUnicycle, &x, &u, &samples, T).map_err(to_py)?;
     Ok(PyArray1::from_slice(py, &next))
 }

@@ -48,8 +48,8 @@ MAC_NO_DELAY = "mac-d0"
 CONTROLLERS = (*MAC_VARIANTS, *PEERS, MAC_NO_DELAY)
 #: The peers whose step time is set against MAC's.
 NMPC_LABELS = ("nmpc", "nmpc-oracle")
-#: Smallest value drawn on the figure's log axis [mm].
-_FLOOR_MM = 1e-3
+#: Smallest value drawn on the figure's log axis [mm] (1 nm).
+_FLOOR_MM = 1e-6
 
 
 def register(subparsers: Any) -> None:
@@ -147,9 +147,11 @@ def compare(scenarios: Sequence[str], controllers: Sequence[str],
 
 
 def _significant(value: float, digits: int = 3) -> str:
-    """``value`` with ``digits`` significant digits, in fixed notation."""
+    """``value`` with ``digits`` significant digits: fixed notation, scientific below 1e-3."""
     if value == 0 or not math.isfinite(value):
         return f"{value:g}"
+    if abs(value) < 1e-3:
+        return f"{value:.{digits - 1}e}"
     decimals = max(digits - 1 - math.floor(math.log10(abs(value))), 0)
     return f"{value:.{decimals}f}"
 

@@ -3,19 +3,19 @@
 At each sample the controller minimises, over the next ``N`` commands ``u_i = (v_i, w_i)``,
 
     J = sum_{i=1..N} |p_i - p_r,i|^2 + q_heading 2 (1 - cos(theta_i - theta_r,i))
-        + sum_{i=0..N-1} r_v (v_i - v_r,i)^2 + r_w (w_i - w_r,i)^2
+        + sum_{i=0..N-1} r_v (v_i - v_r,i)^2 + r_w (w_i - w_r,i)^2     [m^2]
 
-(weights relative to the position term [1/m^2]; the objective is scaled to cm^2 for the solver
-only), where the poses ``x_{i+1} = RK4(x_i, u_i, eta)`` follow seed eq. 6 by one RK4 step per
-period ``T``, from the measured pose (run through the commands still pending when the plant
-delays its input). ``|v_i| <= v_max`` and ``|w_i| <= w_max`` are bounds of the decision
-variables; with ``wheel_speed_max`` set, ``|v_i +- w_i l / 2| <= r wheel_speed_max`` are linear
-constraints. The first command is applied.
+(``q_heading`` [m^2/rad^2], ``r_v`` [s^2], ``r_w`` [m^2 s^2/rad^2]; the solver sees ``J`` in
+cm^2, a scaling only), where the poses ``x_{i+1} = RK4(x_i, u_i, eta)`` follow seed eq. 6 by
+one RK4 step per period ``T``, from the measured pose (run through the commands still pending
+when the plant delays its input). ``|v_i| <= v_max`` and ``|w_i| <= w_max`` are bounds of the
+decision variables; with ``wheel_speed_max`` set, ``|v_i +- w_i l / 2| <= r wheel_speed_max``
+are linear constraints. The first command is applied.
 
 The problem is built once (single shooting, parameters for the pose, the skid and the
 reference window) and solved every step from the previous solution shifted by one sample
-(primal and bound multipliers). ``oracle=True`` is told ``eta(k)`` and holds it over the
-horizon; otherwise the model has ``eta = 0``. Any IPOPT return status other than
+(commands and multipliers, the last repeated). ``oracle=True`` is told ``eta(k)`` and holds it
+over the horizon; otherwise the model has ``eta = 0``. Any IPOPT return status other than
 ``Solve_Succeeded`` is reported by :attr:`NmpcTracker.last_status` as is; the command is then
 the solver's last iterate if finite, else the previous plan, always inside the limits.
 """
@@ -38,12 +38,6 @@ from mactrack.peers.reference import ReferenceTable
 from mactrack.plant import limit_command
 from mactrack.tracking import FloatArray
 
-# Chosen by benches/tune_peers.py (see there for the grid), minimising rms_pos_settled
-# averaged over fig8-noslip and fig8-skid with zero solver failures; nmpc-oracle keeps the
-# weights of nmpc.
-DEFAULT_Q_HEADING = 0.01  # [1/rad^2 relative to 1/m^2]
-DEFAULT_R_V = 0.001  # [s^2/m^2 relative to 1/m^2]
-DEFAULT_R_W = 0.001  # [s^2/rad^2 relative to 1/m^2]
 DEFAULT_HORIZON = 10
 DEFAULT_MAX_ITERATIONS = 100
 
@@ -57,15 +51,28 @@ _SUCCESS = "Solve_Succeeded"
 
 @dataclass(frozen=True)
 class NmpcWeights:
-    """The weights of the objective, relative to the position term (all >= 0)."""
+    """The weights of the objective next to the position term (all >= 0): ``q_heading``
+    [m^2/rad^2], ``r_v`` [s^2], ``r_w`` [m^2 s^2/rad^2]."""
 
-    q_heading: float = DEFAULT_Q_HEADING
-    r_v: float = DEFAULT_R_V
-    r_w: float = DEFAULT_R_W
+    q_heading: float
+    r_v: float
+    r_w: float
 
     def __post_init__(self) -> None:
         for name in ("q_heading", "r_v", "r_w"):
             non_negative(name, getattr(self, name))
+
+
+# Chosen by benches/tune_peers.py over q_heading in {0, 1e-4, 1e-3, 1e-2} x r_v = r_w in
+# {1e-6, 1e-5, 1e-4, 1e-3}, then three fine grids of each weight x {1/3, 1, 3} around the
+# winner: rms_pos_settled averaged over fig8-noslip and fig8-skid, zero solver failures, at
+# most 1 % of commands at a limit, the smoothest within 5 % of the best. Both variants want
+# (nearly) no input weight: told nothing, 0.00 mm and 6.4 mm; told eta, 0.00 mm and 0.11 mm.
+#: The tuned weights, by whether the controller is told eta.
+TUNED_WEIGHTS = {
+    False: NmpcWeights(q_heading=0.0, r_v=1e-6 / 27, r_w=1e-6 / 3),
+    True: NmpcWeights(q_heading=0.0, r_v=1e-6 / 27, r_w=1e-6 / 27),
+}
 
 
 def _eq6(x: Any, u: Any, eta: Any) -> Any:
@@ -102,7 +109,8 @@ class NmpcProblem:
             u = controls[:, i]
             x = _rk4(x, u, eta, T)
             error = x[:2] - poses[:2, i]
-            cost += ca.dot(error, error) + weights.q_heading * 2 * (1 - ca.cos(x[2] - poses[2, i]))
+            cost += ca.dot(error, error)
+            cost += weights.q_heading * 2 * (1 - ca.cos(x[2] - poses[2, i]))
             cost += weights.r_v * (u[0] - speeds[0, i]) ** 2
             cost += weights.r_w * (u[1] - speeds[1, i]) ** 2
         constraints = []
@@ -143,6 +151,13 @@ class NmpcProblem:
                 np.asarray(result["lam_g"]).ravel(), status)
 
 
+def _shifted(per_step: FloatArray) -> FloatArray:
+    """Values of two per step (commands, their multipliers) one step on, the last repeated."""
+    if len(per_step) == 0:
+        return per_step
+    return np.concatenate([per_step[2:], per_step[-2:]])
+
+
 class NmpcTracker:
     """NMPC on a tabulated reference; ``oracle`` controllers are told ``eta(k)``."""
 
@@ -158,16 +173,22 @@ class NmpcTracker:
 
     @classmethod
     def from_config(cls, config: Config, *, oracle: bool = False,
-                    horizon: int = DEFAULT_HORIZON, q_heading: float = DEFAULT_Q_HEADING,
-                    r_v: float = DEFAULT_R_V, r_w: float = DEFAULT_R_W,
+                    horizon: int = DEFAULT_HORIZON, q_heading: float | None = None,
+                    r_v: float | None = None, r_w: float | None = None,
                     max_iterations: int = DEFAULT_MAX_ITERATIONS,
                     label: str = "nmpc") -> NmpcTracker:
         """NMPC on the path of ``config`` with its robot limits, ``controller.T`` and
-        ``controller.delay_steps``."""
+        ``controller.delay_steps``; a weight left out is the tuned one of the variant
+        (:data:`TUNED_WEIGHTS`)."""
         for name, value in (("horizon", horizon), ("max_iterations", max_iterations)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"{name} = {value!r}: expected an integer >= 1")
-        weights = NmpcWeights(q_heading, r_v, r_w)
+        tuned = TUNED_WEIGHTS[oracle]
+        weights = NmpcWeights(
+            tuned.q_heading if q_heading is None else q_heading,
+            tuned.r_v if r_v is None else r_v,
+            tuned.r_w if r_w is None else r_w,
+        )
         T, d = config.controller.T, config.controller.delay_steps
         problem = NmpcProblem(T, horizon, weights, config.robot, max_iterations)
         reference = ReferenceTable(path_from_config(config), T, config.steps + d + horizon + 1)
@@ -191,23 +212,20 @@ class NmpcTracker:
         poses, _ = self.reference.window(j + 1, n)
         _, speeds = self.reference.window(j, n)
         parameters = np.concatenate([start, [self._eta], poses.ravel(), speeds.ravel()])
-        guess = self._guess(speeds)
-        plan, lam_u, lam_g, self._status = self.problem.solve(parameters, guess, self._lam_u,
-                                                              self._lam_g)
-        if np.all(np.isfinite(plan)):
+        if self._plan is None:
+            guess = np.clip(speeds.ravel(), self.problem.lower_u, self.problem.upper_u)
+        else:
+            guess = _shifted(self._plan)
+        plan, lam_u, lam_g, self._status = self.problem.solve(
+            parameters, guess, _shifted(self._lam_u), _shifted(self._lam_g)
+        )
+        if np.all(np.isfinite(plan)) and np.all(np.isfinite(lam_u)) and np.all(np.isfinite(lam_g)):
             self._plan, self._lam_u, self._lam_g = plan, lam_u, lam_g
         else:
             self._plan = guess
         command = limit_command(self.robot, float(self._plan[0]), float(self._plan[1]))
         self.delay.push(command)
         return command
-
-    def _guess(self, speeds: FloatArray) -> FloatArray:
-        """The previous plan shifted by one sample (its last command repeated), or at the
-        start the reference speeds within the bounds."""
-        if self._plan is None:
-            return np.clip(speeds.ravel(), self.problem.lower_u, self.problem.upper_u)
-        return np.concatenate([self._plan[2:], self._plan[-2:]])
 
     @property
     def last_status(self) -> str:
