@@ -162,8 +162,8 @@ def _gains_text(gains: Mapping[str, float]) -> str:
 def format_outcome(outcome: Outcome) -> str:
     """One line: gains, rms per scenario [mm], their mean [mm], solver failures, share of
     commands at a limit, mean rms_dw [rad/s^2]."""
-    per_scenario = "  ".join(f"{outcome.rms_m[s] * 1e3:9.4f}" for s in TUNING_SCENARIOS)
-    return (f"  {_gains_text(outcome.gains)}  {per_scenario}  mean {outcome.objective_m * 1e3:9.4f}"
+    per_scenario = "  ".join(f"{outcome.rms_m[s] * 1e3:9.3g}" for s in TUNING_SCENARIOS)
+    return (f"  {_gains_text(outcome.gains)}  {per_scenario}  mean {outcome.objective_m * 1e3:9.3g}"
             f"  failures {outcome.failures}  saturated {outcome.saturated:5.3f}"
             f"  rms_dw {outcome.rms_dw:7.2f}")
 
@@ -196,7 +196,7 @@ def tune(label: str, jobs: int, duration_s: float | None,
             print(f"{label}: no eligible point in the {stage} grid")
             return None
         print(f"{label}: {stage} winner {_gains_text(leader.gains)} "
-              f"mean {leader.objective_m * 1e3:.4f} mm", flush=True)
+              f"mean {leader.objective_m * 1e3:.3g} mm", flush=True)
         if leader == winner:
             break
         winner = leader
@@ -226,7 +226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"  {label:13s} none eligible")
         else:
             print(f"  {label:13s} {_gains_text(winner.gains)}  "
-                  + "  ".join(f"{s} {winner.rms_m[s] * 1e3:.4f} mm" for s in TUNING_SCENARIOS))
+                  + "  ".join(f"{s} {winner.rms_m[s] * 1e3:.3g} mm" for s in TUNING_SCENARIOS))
     return 0
 
 

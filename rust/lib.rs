@@ -35,7 +35,7 @@ pub mod trig;
 #[cfg(feature = "python")]
 mod python;
 
-pub use bounds::{InputBounds, WheelLimit};
+pub use bounds::{InputBounds, RateLimit, WheelLimit};
 pub use error::Error;
 pub use estimator::{EstimatorSettings, SkidEstimate, SkidEstimator};
 pub use mac::{MacLaw, MacSettings, MacStep, Prediction, ReferenceForm, SkidForecast};

@@ -16,7 +16,8 @@
 //!    `epsilon` per step) or `y_sp(k+sigma)` in the seed's set-point form
 //!    (`y_d = (1 - epsilon) y_sp + epsilon yhat`);
 //! 6. eq. 22-24: `u(k)` minimises `|W (h(Phi(xbar, u)) + y(k) - h(x_m(k)) - y_d)|^2` over the
-//!    admissible inputs, warm-started at the previous command extrapolated by its last change.
+//!    admissible inputs, warm-started at the previous command extrapolated by its last change
+//!    (other starts if the solve does not converge from there).
 //!
 //! The hot path allocates nothing: the delay queue is allocated once, at construction.
 
@@ -313,10 +314,15 @@ impl MacLaw {
                 jacobian: core::array::from_fn(|i| y[i].eps.map(|e| weights[i] * e)),
             }
         };
-        // warm start: the previous command extrapolated by its last change
-        let warm_start: [f64; 2] =
+        // warm start: the previous command extrapolated by its last change; should the solve
+        // not converge from there, the previous command itself, standing still, and half
+        // speed ahead
+        let extrapolated: [f64; 2] =
             core::array::from_fn(|i| 2.0 * self.previous[0][i] - self.previous[1][i]);
-        let (solution, report) = solve_bounded_least_squares(linearize, warm_start, &s.bounds, &s.solver);
+        let starts =
+            [extrapolated, self.previous[0], [0.0, 0.0], [0.5 * s.bounds.v_max(), 0.0]];
+        let bounds = s.bounds.around(&self.previous[0]);
+        let (solution, report) = solve_bounded_least_squares(linearize, &starts, &bounds, &s.solver);
         let control = match report.status {
             SolveStatus::Converged | SolveStatus::IterationCap => solution,
             SolveStatus::Singular | SolveStatus::NonFinite => [0.0, 0.0],

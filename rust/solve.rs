@@ -97,12 +97,46 @@ impl Linearization {
     }
 }
 
-/// Minimises `|r(u)|^2` over the admissible inputs, from `start` (the warm start).
+/// Minimises `|r(u)|^2` over the admissible inputs.
 ///
-/// Returns the input and the report. The input is always finite and admissible: on
-/// [`SolveStatus::NonFinite`] it is `[0, 0]`, otherwise the best iterate found.
+/// The local solve starts from `starts[0]` (the warm start). If it does not converge — a
+/// singular Jacobian there, or the iteration cap in a strongly nonlinear step — it is run again
+/// from each of the other starts, and the best answer is kept: a converged one first, then the
+/// lowest cost. Returns the input and the report; the input is always finite and admissible
+/// (`[0, 0]` if every residual was non-finite).
 pub fn solve_bounded_least_squares(
     mut linearize: impl FnMut(&[f64; 2]) -> Linearization,
+    starts: &[[f64; 2]],
+    bounds: &InputBounds,
+    settings: &SolverSettings,
+) -> ([f64; 2], SolveReport) {
+    let mut best: Option<([f64; 2], SolveReport)> = None;
+    let mut iterations = 0;
+    for start in starts {
+        let (u, report) = solve_from(&mut linearize, *start, bounds, settings);
+        iterations += report.iterations;
+        if report.status == SolveStatus::Converged {
+            return (u, SolveReport { iterations, ..report });
+        }
+        let better = match &best {
+            None => true,
+            Some((_, kept)) => {
+                report.status != SolveStatus::NonFinite
+                    && (kept.status == SolveStatus::NonFinite || report.residual < kept.residual)
+            }
+        };
+        if better {
+            best = Some((u, report));
+        }
+    }
+    let no_start = SolveReport { status: SolveStatus::NonFinite, iterations: 0, residual: f64::INFINITY };
+    let (u, report) = best.unwrap_or(([0.0, 0.0], no_start));
+    (u, SolveReport { iterations, ..report })
+}
+
+/// The local damped Gauss-Newton solve from one start.
+fn solve_from(
+    linearize: &mut impl FnMut(&[f64; 2]) -> Linearization,
     start: [f64; 2],
     bounds: &InputBounds,
     settings: &SolverSettings,
@@ -131,21 +165,15 @@ pub fn solve_bounded_least_squares(
         let target = minimize_on_polygon(&hessian, &gradient, bounds);
         let step = [target[0] - u[0], target[1] - u[1]];
         let step_norm = (step[0] * step[0] + step[1] * step[1]).sqrt();
-        if estimated_error(step_norm, previous_step_norm)
-            <= settings.step_tolerance * (1.0 + (u[0] * u[0] + u[1] * u[1]).sqrt())
+        let scale = 1.0 + (u[0] * u[0] + u[1] * u[1]).sqrt();
+        let near_root = cost.sqrt() <= NEAR_ROOT_RESIDUAL;
+        if estimated_error(step_norm, previous_step_norm, near_root) <= settings.step_tolerance * scale
+            || predicted_reduction(&point, &step, 1.0) <= FLAT_COST * cost
         {
             return (target, report(SolveStatus::Converged, iteration, &point));
         }
         previous_step_norm = Some(step_norm);
-        // Damping only matters far from the answer; near it the cost is flat to rounding and a
-        // line search on it would stall, while the Gauss-Newton model is accurate.
-        let damped = step_norm > 1e-6 * (1.0 + (u[0] * u[0] + u[1] * u[1]).sqrt());
-        let accepted = if damped {
-            line_search(&mut linearize, &u, &step, cost)
-        } else {
-            Some((target, linearize(&target))).filter(|(_, next)| next.is_finite())
-        };
-        match accepted {
+        match line_search(linearize, &u, &step, &point) {
             Some((accepted, next)) => {
                 u = accepted;
                 point = next;
@@ -156,18 +184,38 @@ pub fn solve_bounded_least_squares(
     (u, report(SolveStatus::IterationCap, settings.max_iterations, &point))
 }
 
-/// The error left after taking a step of length `step`. Once the iteration contracts fast
-/// (`rho = step / previous <= 0.1`, the Newton regime of a square problem) it is estimated as
-/// `step * rho / (1 - rho)`; otherwise (the first step, or the linear convergence of
-/// Gauss-Newton with a residual) it is taken as the step itself.
-fn estimated_error(step: f64, previous: Option<f64>) -> f64 {
+/// Below this residual norm the problem is solved to a root, where Gauss-Newton is Newton's
+/// method and converges quadratically.
+const NEAR_ROOT_RESIDUAL: f64 = 1e-6;
+
+/// When the Gauss-Newton model predicts a relative decrease of the cost below this, the cost
+/// cannot resolve any further progress: the answer is optimal to rounding.
+const FLAT_COST: f64 = 1e-13;
+
+/// The error left after taking a step of length `step`. Near a root, once the iteration
+/// contracts fast (`rho = step / previous <= 0.01`, the quadratic convergence of Newton's
+/// method) it is `step * rho / (1 - rho)`; otherwise (the first step, or the linear convergence
+/// of Gauss-Newton with a residual) it is taken as the step itself.
+fn estimated_error(step: f64, previous: Option<f64>, near_root: bool) -> f64 {
     match previous {
-        Some(previous) if step <= 0.1 * previous => {
+        Some(previous) if near_root && step <= 0.01 * previous => {
             let rho = step / previous;
             step * rho / (1.0 - rho)
         }
         _ => step,
     }
+}
+
+/// The decrease of the cost the Gauss-Newton model predicts for `alpha * step`:
+/// `|r|^2 - |r + alpha J step|^2`.
+fn predicted_reduction(point: &Linearization, step: &[f64; 2], alpha: f64) -> f64 {
+    (0..3)
+        .map(|i| {
+            let r = point.residual[i];
+            let moved = r + alpha * (point.jacobian[i][0] * step[0] + point.jacobian[i][1] * step[1]);
+            r * r - moved * moved
+        })
+        .sum()
 }
 
 /// The Gauss-Newton model of `|r + J (u' - u)|^2` as `u'^T H u' / 2 + g^T u'` (up to a constant
@@ -194,19 +242,22 @@ fn is_singular(h: &[[f64; 2]; 2], tolerance: f64) -> bool {
     !(det > tolerance * trace * trace)
 }
 
-/// Halves the step until the true cost does not increase; `None` after 30 halvings.
+/// Halves the step until the true cost falls by at least a tenth of what the Gauss-Newton
+/// model predicts for it (which stops the zig-zag of undamped Gauss-Newton steps); `None`
+/// after 30 halvings.
 fn line_search(
     linearize: &mut impl FnMut(&[f64; 2]) -> Linearization,
     u: &[f64; 2],
     step: &[f64; 2],
-    cost: f64,
+    point: &Linearization,
 ) -> Option<([f64; 2], Linearization)> {
+    let cost = point.cost();
     let mut alpha = 1.0;
     for _ in 0..30 {
         let trial = [u[0] + alpha * step[0], u[1] + alpha * step[1]];
-        let point = linearize(&trial);
-        if point.is_finite() && point.cost() <= cost {
-            return Some((trial, point));
+        let next = linearize(&trial);
+        if next.is_finite() && cost - next.cost() >= 0.1 * predicted_reduction(point, step, alpha) {
+            return Some((trial, next));
         }
         alpha *= 0.5;
     }
@@ -309,7 +360,7 @@ mod tests {
             jacobian: [a[0], a[1], [0.0, 0.0]],
         };
         let (u, report) =
-            solve_bounded_least_squares(linearize, [0.0, 0.0], &box_bounds(), &Default::default());
+            solve_bounded_least_squares(linearize, &[[0.0, 0.0]], &box_bounds(), &Default::default());
         assert_eq!(report.status, SolveStatus::Converged);
         assert!(report.iterations <= 2);
         let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
@@ -325,7 +376,7 @@ mod tests {
             jacobian: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
         };
         let (u, report) =
-            solve_bounded_least_squares(linearize, [0.0, 0.0], &box_bounds(), &Default::default());
+            solve_bounded_least_squares(linearize, &[[0.0, 0.0]], &box_bounds(), &Default::default());
         assert_eq!(report.status, SolveStatus::Converged);
         assert!((u[0] - 1.0).abs() < 1e-15 && (u[1] - 0.5).abs() < 1e-12);
         assert!((report.residual - 1.0).abs() < 1e-12);
@@ -364,9 +415,39 @@ mod tests {
             jacobian: [[1.0, 1.0], [2.0, 2.0], [0.0, 0.0]],
         };
         let (u, report) =
-            solve_bounded_least_squares(linearize, [0.1, 0.1], &box_bounds(), &Default::default());
+            solve_bounded_least_squares(linearize, &[[0.1, 0.1]], &box_bounds(), &Default::default());
         assert_eq!(report.status, SolveStatus::Singular);
         assert!(u.iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn a_singular_warm_start_falls_back_to_the_next_start() {
+        // r(u) = (v^2 - 0.25, w - 0.1): singular at v = 0, root at v = 0.5
+        let linearize = |u: &[f64; 2]| Linearization {
+            residual: [u[0] * u[0] - 0.25, u[1] - 0.1, 0.0],
+            jacobian: [[2.0 * u[0], 0.0], [0.0, 1.0], [0.0, 0.0]],
+        };
+        let (u, report) = solve_bounded_least_squares(
+            linearize,
+            &[[0.0, 0.0], [0.3, 0.0]],
+            &box_bounds(),
+            &Default::default(),
+        );
+        assert_eq!(report.status, SolveStatus::Converged);
+        assert!((u[0] - 0.5).abs() < 1e-12 && (u[1] - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn zig_zag_of_undamped_steps_is_damped() {
+        // Rosenbrock-like residual whose full Gauss-Newton steps overshoot
+        let linearize = |u: &[f64; 2]| Linearization {
+            residual: [10.0 * (u[1] - u[0] * u[0]), 0.4 - u[0], 0.0],
+            jacobian: [[-20.0 * u[0], 10.0], [-1.0, 0.0], [0.0, 0.0]],
+        };
+        let (u, report) =
+            solve_bounded_least_squares(linearize, &[[-0.9, 2.5]], &box_bounds(), &Default::default());
+        assert_eq!(report.status, SolveStatus::Converged);
+        assert!((u[0] - 0.4).abs() < 1e-10 && (u[1] - 0.16).abs() < 1e-10, "{u:?}");
     }
 
     #[test]
@@ -376,7 +457,7 @@ mod tests {
             jacobian: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
         };
         let (u, report) =
-            solve_bounded_least_squares(linearize, [0.5, 0.5], &box_bounds(), &Default::default());
+            solve_bounded_least_squares(linearize, &[[0.5, 0.5]], &box_bounds(), &Default::default());
         assert_eq!(report.status, SolveStatus::NonFinite);
         assert_eq!(u, [0.0, 0.0]);
         assert!(report.residual.is_infinite());

@@ -88,14 +88,20 @@ impl MacTracker {
     }
 
     /// One control step. `eta` must be given exactly when the source is [`SkidSource::Known`].
-    /// When estimating, the law works from the filtered pose and the estimated skid.
+    /// When estimating, the law works from the filtered pose and the estimated skid; the
+    /// estimator's process input over the last period is `odometry` (the `[v, w]` the wheels
+    /// measured) when given, else the command the law says was applied.
     pub fn step(
         &mut self,
         pose: &[f64; 3],
         reference_now: &[f64; 3],
         reference_next: &[f64; 3],
         eta: Option<f64>,
+        odometry: Option<[f64; 2]>,
     ) -> Result<TrackerStep, Error> {
+        if let Some(measured) = &odometry {
+            crate::error::check_finite("odometry", measured)?;
+        }
         let period = self.law.settings().period;
         let (pose_used, mut skid, estimate) = match (&mut self.skid, eta) {
             (SkidSource::Ignore, None) => (*pose, SkidForecast::default(), None),
@@ -105,7 +111,8 @@ impl MacTracker {
                 (*pose, SkidForecast { eta, eta_rate }, None)
             }
             (SkidSource::Estimate(estimator), None) => {
-                let estimate = estimator.update(pose, self.last_applied.as_ref())?;
+                let moved = odometry.or(self.last_applied);
+                let estimate = estimator.update(pose, moved.as_ref())?;
                 let skid = SkidForecast { eta: estimate.eta, eta_rate: estimate.eta_rate };
                 (estimate.pose, skid, Some(estimate))
             }

@@ -219,7 +219,8 @@ class Solution:
     """Minimiser of a ``Problem``.
 
     ``unique`` is False when another start reached an equal cost at a different input;
-    ``wheel_limited`` is True when the wheel-speed limit is active at the minimiser.
+    ``wheel_limited`` is True when the minimiser over the box breaks the wheel-speed limit, so the
+    minimiser was sought over the polygon that limit cuts from the box.
     """
 
     u: Array

@@ -10,8 +10,8 @@ import json
 
 import numpy as np
 import pytest
+from imaging import assert_real_png
 from matplotlib.figure import Figure
-from matplotlib.image import imread
 
 from mactrack.cli import main
 from mactrack.commands.compare import CONTROLLERS, markdown_report, plot_comparison
@@ -81,9 +81,7 @@ def test_compare_writes_the_markdown_table(compared):
 @needs_casadi
 def test_compare_writes_a_figure_that_decodes(compared):
     _, out, _ = compared
-    image = imread(out / "compare.png")
-    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
-    assert float(np.std(image[..., :3])) > 0.01  # not blank
+    assert_real_png(out / "compare.png")
 
 
 @needs_casadi

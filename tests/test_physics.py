@@ -12,7 +12,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-import matplotlib.image as mpimg  # noqa: E402
+from imaging import assert_real_png  # noqa: E402
 
 from mactrack.cli import main  # noqa: E402
 from mactrack.config import Config, config_from_dict  # noqa: E402
@@ -216,10 +216,7 @@ def test_command_writes_rows_and_figures(tmp_path: Path,
         assert row["realtime_factor"] > 1.0
         assert math.isfinite(row["rms_eta_settled"])
     for stem in ("path", "skid"):
-        image = mpimg.imread(out / f"physics-{stem}-mu0.3.png")
-        assert image.ndim == 3 and image.shape[0] > 200 and image.shape[1] > 200
-        gray = image[..., :3].mean(axis=-1)
-        assert np.mean(gray < 0.9) > 0.01  # drawn on, not blank
+        assert_real_png(out / f"physics-{stem}-mu0.3.png")
 
 
 def test_command_rejects_a_bad_friction(capsys: pytest.CaptureFixture[str]) -> None:

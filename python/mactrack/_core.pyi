@@ -57,6 +57,8 @@ class MacController:
         wheel_radius: float = 0.05,
         axle_length: float = 0.3,
         wheel_speed_max: float | None = None,
+        accel_max: float | None = None,
+        angular_accel_max: float | None = None,
         max_iterations: int = 50,
         step_tolerance: float = 1e-10,
         position_noise: float = 1e-6,
@@ -74,6 +76,7 @@ class MacController:
         reference_now: ArrayLike,
         reference_next: ArrayLike,
         eta: float | None = None,
+        odometry: ArrayLike | None = None,
     ) -> tuple[float, float]: ...
     def reset(self) -> None: ...
     @property

@@ -55,6 +55,12 @@ class RobotConfig:
     wheel_speed_max: float | None = _spec(
         None, "float?", _positive, "a number > 0 [rad/s], or absent for no wheel-speed limit"
     )
+    accel_max: float | None = _spec(
+        None, "float?", _positive, "a number > 0 [m/s^2], or absent for no limit"
+    )
+    angular_accel_max: float | None = _spec(
+        None, "float?", _positive, "a number > 0 [rad/s^2], or absent for no limit"
+    )
 
 
 @dataclass(frozen=True)

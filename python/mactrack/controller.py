@@ -66,6 +66,8 @@ def controller_arguments(config: Config) -> dict[str, Any]:
         "wheel_radius": robot.wheel_radius,
         "axle_length": robot.axle_length,
         "wheel_speed_max": robot.wheel_speed_max,
+        "accel_max": robot.accel_max,
+        "angular_accel_max": robot.angular_accel_max,
         "max_iterations": control.max_iterations,
         "position_noise": position_noise,
         "heading_noise": math.radians(heading_noise_deg),

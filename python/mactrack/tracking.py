@@ -31,8 +31,11 @@ class Tracker(Protocol):
     def reset(self) -> None:
         """Forgets all state, before a new run."""
 
-    def command(self, k: int, pose: FloatArray, eta: float | None) -> tuple[float, float]:
-        """The command ``(v, w)`` at sample ``k`` from the measured ``pose``."""
+    def command(self, k: int, pose: FloatArray, eta: float | None,
+                odometry: tuple[float, float] | None = None) -> tuple[float, float]:
+        """The command ``(v, w)`` at sample ``k`` from the measured ``pose``; ``odometry`` is
+        the ``(v, w)`` the wheel encoders measured over the last period, when the robot has
+        them (a controller may ignore it)."""
 
     @property
     def last_status(self) -> str:
@@ -66,9 +69,11 @@ class MacTracking:
     def reset(self) -> None:
         self.controller.reset()
 
-    def command(self, k: int, pose: FloatArray, eta: float | None) -> tuple[float, float]:
+    def command(self, k: int, pose: FloatArray, eta: float | None,
+                odometry: tuple[float, float] | None = None) -> tuple[float, float]:
         i = k + self._offset
-        return self.controller.step(pose, self._reference[i], self._reference[i + 1], eta)
+        return self.controller.step(pose, self._reference[i], self._reference[i + 1], eta,
+                                    odometry)
 
     @property
     def last_status(self) -> str:

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use super::convert::{scalar, vector};
 use super::errors::to_py;
 use super::functions::order_argument;
-use crate::bounds::{InputBounds, WheelLimit};
+use crate::bounds::{InputBounds, RateLimit, WheelLimit};
 use crate::estimator::{EstimatorSettings, SkidEstimator};
 use crate::mac::{MacLaw, MacSettings, Prediction, ReferenceForm};
 use crate::output::OutputMap;
@@ -80,7 +80,8 @@ impl PyMacController {
         *, T = 0.1, order = 3, epsilon = 0.5, output = "point", c = 0.1,
         pose_weights = (1.0, 1.0, 1.0), reference = "tracking", prediction = "measured",
         crab = true, skid = "ignore", skid_rate = "extrapolate", delay_steps = 0, v_max = 1.0, w_max = 3.0,
-        wheel_radius = 0.05, axle_length = 0.3, wheel_speed_max = None, max_iterations = 50,
+        wheel_radius = 0.05, axle_length = 0.3, wheel_speed_max = None, accel_max = None,
+        angular_accel_max = None, max_iterations = 50,
         step_tolerance = 1e-10, position_noise = 1e-6, heading_noise = 1.7453292519943295e-6,
         eta_noise = 0.001, eta_rate_noise = 0.003, eta_jerk_noise = 0.02,
         position_process_noise = 0.0001, heading_process_noise = 0.0001, rho = 0.2
@@ -104,6 +105,8 @@ impl PyMacController {
         wheel_radius: f64,
         axle_length: f64,
         wheel_speed_max: Option<f64>,
+        accel_max: Option<f64>,
+        angular_accel_max: Option<f64>,
         max_iterations: i64,
         step_tolerance: f64,
         position_noise: f64,
@@ -144,7 +147,19 @@ impl PyMacController {
         }
         let wheel = wheel_speed_max
             .map(|wheel_speed_max| WheelLimit { wheel_radius, axle_length, wheel_speed_max });
-        let bounds = InputBounds::new(v_max, w_max, wheel).map_err(to_py)?;
+        let mut bounds = InputBounds::new(v_max, w_max, wheel).map_err(to_py)?;
+        if accel_max.is_some() || angular_accel_max.is_some() {
+            let per_period = |limit: Option<f64>, name: &str| match limit {
+                None => Ok(f64::INFINITY),
+                Some(a) if a.is_finite() && a > 0.0 => Ok(a * T),
+                Some(a) => Err(PyValueError::new_err(format!("{name} = {a}: expected a number > 0"))),
+            };
+            let rate = RateLimit {
+                dv_max: per_period(accel_max, "accel_max")?,
+                dw_max: per_period(angular_accel_max, "angular_accel_max")?,
+            };
+            bounds = bounds.with_rate_limit(rate).map_err(to_py)?;
+        }
         let settings = MacSettings {
             period: T,
             order,
@@ -190,20 +205,25 @@ impl PyMacController {
     ///
     /// `pose` is the measured `[x, y, theta]`; `reference_now` and `reference_next` are the
     /// reference poses at `(k + sigma - 1) T` and `(k + sigma) T`. `eta` [m/s] is required
-    /// when `skid == "known"` and refused otherwise.
-    #[pyo3(signature = (pose, reference_now, reference_next, eta = None))]
+    /// when `skid == "known"` and refused otherwise. `odometry`, optional, is the `(v, w)`
+    /// the wheel encoders measured over the last period; the skid estimator then predicts with
+    /// it instead of the command it assumes was applied.
+    #[pyo3(signature = (pose, reference_now, reference_next, eta = None, odometry = None))]
     fn step(
         &mut self,
         pose: &Bound<'_, PyAny>,
         reference_now: &Bound<'_, PyAny>,
         reference_next: &Bound<'_, PyAny>,
         eta: Option<&Bound<'_, PyAny>>,
+        odometry: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<(f64, f64)> {
         let pose = vector::<3>(pose, "pose")?;
         let now = vector::<3>(reference_now, "reference_now")?;
         let next = vector::<3>(reference_next, "reference_next")?;
         let eta = eta.filter(|e| !e.is_none()).map(|e| scalar(e, "eta")).transpose()?;
-        let result = self.tracker.step(&pose, &now, &next, eta).map_err(to_py)?;
+        let odometry =
+            odometry.filter(|o| !o.is_none()).map(|o| vector::<2>(o, "odometry")).transpose()?;
+        let result = self.tracker.step(&pose, &now, &next, eta, odometry).map_err(to_py)?;
         self.last = Some(result);
         Ok((result.step.control[0], result.step.control[1]))
     }

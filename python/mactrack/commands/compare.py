@@ -68,7 +68,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIO_NAMES), metavar="NAME",
                         help=f"scenarios (default: all of {', '.join(SCENARIO_NAMES)})")
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), metavar="NAME",
-                        help=f"controllers (default: all of {', '.join(CONTROLLERS)})")
+                        help=f"controllers (default: all of {', '.join(CONTROLLERS)}; "
+                        f"{MAC_NO_DELAY} only on scenarios whose controller is told a delay)")
     parser.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)
     parser.set_defaults(handler=run)
 
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     _check_names("--scenarios", args.scenarios, SCENARIO_NAMES)
     _check_names("--controllers", args.controllers, CONTROLLERS)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise ConfigError(f"--duration = {args.duration!r}: expected a number > 0 [s]")
+        raise ConfigError(f"--duration: got {args.duration!r}; expected a number > 0 [s]")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()

@@ -31,7 +31,8 @@ from mactrack.tracking import FloatArray
 # 1000} x Kth in {0.5, 1, 2, 5, 10}, then fine grids of each gain x {0.5, 0.7, 1, 1.4, 2}
 # around the winner: rms_pos_settled averaged over fig8-noslip and fig8-skid (0.41 mm and
 # 3.1 mm), at most 1 % of commands at a limit. The damping is low (Kth / (2 sqrt(Ky)) = 0.21):
-# above v_r ~ 0.3 m/s, v_r sqrt(Ky) T approaches the sampled loop's stability edge.
+# on a straight line faster than about 0.3 m/s (v_r sqrt(Ky) T > 0.7) the sampled loop keeps a
+# limit cycle of a few mm (7 mm at 0.4 m/s); the figure-eight is slower most of the lap.
 DEFAULT_KX = 5.0  # [1/s]
 DEFAULT_KY = 560.0  # [1/m^2]
 DEFAULT_KTH = 9.8  # [1/m]

@@ -37,6 +37,7 @@ class MujocoPlant:
         self.model = mujoco.MjModel.from_xml_string(robot_mjcf(self.robot, self.build, friction))
         self.data = mujoco.MjData(self.model)
         period = config.controller.T
+        self.period = period
         self.substeps = int(round(period / self.build.timestep_s))
         if self.substeps < 1 or abs(self.substeps * self.build.timestep_s - period) > 1e-9:
             raise ConfigError(
@@ -52,6 +53,9 @@ class MujocoPlant:
         right_joint = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "wheel_right")
         self._wheel_dofs = (int(self.model.jnt_dofadr[left_joint]),
                             int(self.model.jnt_dofadr[right_joint]))
+        self._wheel_angles = (int(self.model.jnt_qposadr[left_joint]),
+                              int(self.model.jnt_qposadr[right_joint]))
+        self._odometry = (0.0, 0.0)
 
     def place(self, pose: FloatArray, speeds: tuple[float, float] = (0.0, 0.0)) -> None:
         """Sets the robot down with H at ``pose = [x, y, theta]``, lets it settle on its
@@ -95,8 +99,23 @@ class MujocoPlant:
         left, right = self._wheel_targets(v, w)
         self.data.ctrl[self._left] = left
         self.data.ctrl[self._right] = right
+        before = self._wheel_angle_pair()
         mujoco.mj_step(self.model, self.data, self.substeps)
+        after = self._wheel_angle_pair()
+        # what wheel encoders report: the mean wheel speeds over the period, seed eq. 2-3
+        turn_left, turn_right = ((a - b) / self.period for a, b in zip(after, before, strict=True))
+        r, axle = self.robot.wheel_radius, self.robot.axle_length
+        self._odometry = (0.5 * r * (turn_right + turn_left), r * (turn_right - turn_left) / axle)
         return v, w
+
+    def odometry(self) -> tuple[float, float]:
+        """``(v, w)`` [m/s, rad/s] from the wheels' rotation over the last period, as wheel
+        encoders measure it (it does not see sideways sliding)."""
+        return self._odometry
+
+    def _wheel_angle_pair(self) -> tuple[float, float]:
+        return (float(self.data.qpos[self._wheel_angles[0]]),
+                float(self.data.qpos[self._wheel_angles[1]]))
 
     def _wheel_targets(self, v: float, w: float) -> tuple[float, float]:
         """``(omega_l, omega_r)`` [rad/s] of seed eq. 2-3 for ``(v, w)``."""

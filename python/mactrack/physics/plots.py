@@ -29,10 +29,10 @@ def plot_skid(results: Sequence[SimResult], title: str,
     the skid each controller assumed (``last_eta``, dashed; drawn for the controllers that
     assumed any): the whole run above, the part after ``settle_time`` below, in mm/s."""
     if axes is None:
-        fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.0), layout="constrained")
+        fig, (ax_all, ax_settled) = plt.subplots(2, 1, figsize=(8.0, 6.0), layout="constrained")
     else:
-        fig = axes[0].figure  # type: ignore[assignment]
-    ax_all, ax_settled = axes
+        ax_all, ax_settled = axes
+        fig = ax_all.figure  # type: ignore[assignment]
     settle = results[0].config.metrics.settle_time
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, result in enumerate(results):
