@@ -26,8 +26,10 @@ use crate::error::{check_finite, check_range, Error};
 use crate::model::SkiddingUnicycle;
 use crate::output::{OutputMap, wrap_angle};
 use crate::relative_order::{rank, relative_order};
-use crate::ring::{Dual, Ring};
-use crate::solve::{solve_bounded_least_squares, Linearization, SolveReport, SolveStatus, SolverSettings};
+use crate::ring::{Dual, Dual2, Ring};
+use crate::solve::{
+    solve_bounded_least_squares, Linearization, Residual, SolveReport, SolveStatus, SolverSettings,
+};
 use crate::taylor::{check_period, taylor_map_of_order, TaylorMapFn};
 
 /// The largest input delay, in samples, the law accepts.
@@ -149,6 +151,7 @@ pub struct MacLaw {
     sigma: usize,
     phi: TaylorMapFn<SkiddingUnicycle, f64, 3, 2>,
     phi_du: TaylorMapFn<SkiddingUnicycle, Dual<2>, 3, 2>,
+    phi_d2: TaylorMapFn<SkiddingUnicycle, Dual2, 3, 2>,
     /// The `d` commands sent but not yet applied; `queue[(head + j) % d]` is the `j`-th oldest.
     queue: Vec<[f64; 2]>,
     head: usize,
@@ -183,6 +186,7 @@ impl MacLaw {
         check_solver(&settings.solver)?;
         let phi = taylor_map_of_order(settings.order)?;
         let phi_du = taylor_map_of_order(settings.order)?;
+        let phi_d2 = taylor_map_of_order(settings.order)?;
         let nominal_input = [0.5 * settings.bounds.v_max(), 0.0];
         let found = relative_order(
             &settings.output,
@@ -208,6 +212,7 @@ impl MacLaw {
             sigma,
             phi,
             phi_du,
+            phi_d2,
             queue: vec![[0.0, 0.0]; settings.delay_steps],
             head: 0,
             model_state: None,
@@ -301,18 +306,15 @@ impl MacLaw {
 
         // 6. eq. 24: h(Phi(xbar, u)) = zeta with zeta = y_d - (y(k) - h(x_m(k)))
         let zeta: [f64; 3] = core::array::from_fn(|i| desired[i] - correction[i]);
-        let weights = output.weights();
-        let phi_du = self.phi_du;
-        let xbar_dual = xbar.map(Dual::constant);
-        let eta_dual = Dual::constant(eta_acting);
-        let linearize = |u: &[f64; 2]| {
-            let u_dual = [Dual::variable(u[0], 0), Dual::variable(u[1], 1)];
-            let y = output.eval(&phi_du(&SkiddingUnicycle, &xbar_dual, &u_dual, eta_dual, period));
-            let miss = output.difference(&y.map(|yi| yi.re), &zeta);
-            Linearization {
-                residual: core::array::from_fn(|i| weights[i] * miss[i]),
-                jacobian: core::array::from_fn(|i| y[i].eps.map(|e| weights[i] * e)),
-            }
+        let residual = StepResidual {
+            output,
+            weights: output.weights(),
+            zeta,
+            xbar,
+            eta: eta_acting,
+            period,
+            phi_du: self.phi_du,
+            phi_d2: self.phi_d2,
         };
         // warm start: the previous command extrapolated by its last change; should the solve
         // not converge from there, the previous command itself, standing still, and half
@@ -322,7 +324,7 @@ impl MacLaw {
         let starts =
             [extrapolated, self.previous[0], [0.0, 0.0], [0.5 * s.bounds.v_max(), 0.0]];
         let bounds = s.bounds.around(&self.previous[0]);
-        let (solution, report) = solve_bounded_least_squares(linearize, &starts, &bounds, &s.solver);
+        let (solution, report) = solve_bounded_least_squares(residual, &starts, &bounds, &s.solver);
         let control = match report.status {
             SolveStatus::Converged | SolveStatus::IterationCap => solution,
             SolveStatus::Singular | SolveStatus::NonFinite => [0.0, 0.0],
@@ -349,6 +351,47 @@ impl MacLaw {
     pub fn queued_commands(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
         let d = self.queue.len();
         (0..d).map(move |j| self.queue[(self.head + j) % d])
+    }
+}
+
+/// The residual of eq. 22 at one step: `W (h(Phi(xbar, u)) - zeta)`, heading wrapped for the
+/// pose output, with its exact Jacobian and curvature from dual numbers.
+struct StepResidual {
+    output: OutputMap,
+    weights: [f64; 3],
+    zeta: [f64; 3],
+    xbar: [f64; 3],
+    eta: f64,
+    period: f64,
+    phi_du: TaylorMapFn<SkiddingUnicycle, Dual<2>, 3, 2>,
+    phi_d2: TaylorMapFn<SkiddingUnicycle, Dual2, 3, 2>,
+}
+
+impl Residual for StepResidual {
+    #[inline]
+    fn linearize(&mut self, u: &[f64; 2]) -> Linearization {
+        let u_dual = [Dual::variable(u[0], 0), Dual::variable(u[1], 1)];
+        let x_dual = self.xbar.map(Dual::constant);
+        let next = (self.phi_du)(&SkiddingUnicycle, &x_dual, &u_dual, Dual::constant(self.eta), self.period);
+        let y = self.output.eval(&next);
+        let miss = self.output.difference(&y.map(|yi| yi.re), &self.zeta);
+        Linearization {
+            residual: core::array::from_fn(|i| self.weights[i] * miss[i]),
+            jacobian: core::array::from_fn(|i| y[i].eps.map(|e| self.weights[i] * e)),
+        }
+    }
+
+    fn curvature(&mut self, u: &[f64; 2]) -> [[f64; 2]; 2] {
+        let u_dual = [Dual2::variable(u[0], 0), Dual2::variable(u[1], 1)];
+        let x_dual = self.xbar.map(Dual2::constant);
+        let next = (self.phi_d2)(&SkiddingUnicycle, &x_dual, &u_dual, Dual2::constant(self.eta), self.period);
+        let y = self.output.eval(&next);
+        let miss = self.output.difference(&y.map(|yi| yi.re), &self.zeta);
+        core::array::from_fn(|a| {
+            core::array::from_fn(|b| {
+                (0..3).map(|i| self.weights[i] * miss[i] * self.weights[i] * y[i].hess[a][b]).sum()
+            })
+        })
     }
 }
 

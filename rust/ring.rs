@@ -124,6 +124,110 @@ impl<const D: usize> Ring for Dual<D> {
     }
 }
 
+/// A second-order dual number in two variables: the value, gradient and Hessian of a function
+/// of `(a, b)`, propagated exactly through `+`, `-`, `*`, `sin`, `cos` (forward mode to second
+/// order). The solver uses it for the curvature of a least-squares residual.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual2 {
+    /// The value.
+    pub re: f64,
+    /// The gradient.
+    pub grad: [f64; 2],
+    /// The Hessian (symmetric).
+    pub hess: [[f64; 2]; 2],
+}
+
+impl Dual2 {
+    /// The independent variable number `index` (0 or 1) at `value`.
+    #[inline]
+    pub fn variable(value: f64, index: usize) -> Self {
+        let mut grad = [0.0; 2];
+        grad[index] = 1.0;
+        Self { re: value, grad, hess: [[0.0; 2]; 2] }
+    }
+
+    /// `f(self)` given `f`, `f'` and `f''` at the value (the chain rule to second order).
+    #[inline]
+    fn compose(self, f: f64, df: f64, ddf: f64) -> Self {
+        let g = self.grad;
+        Self {
+            re: f,
+            grad: [df * g[0], df * g[1]],
+            hess: core::array::from_fn(|i| {
+                core::array::from_fn(|j| df * self.hess[i][j] + ddf * g[i] * g[j])
+            }),
+        }
+    }
+}
+
+impl Add for Dual2 {
+    type Output = Self;
+    #[inline]
+    fn add(self, rhs: Self) -> Self {
+        Self {
+            re: self.re + rhs.re,
+            grad: [self.grad[0] + rhs.grad[0], self.grad[1] + rhs.grad[1]],
+            hess: core::array::from_fn(|i| core::array::from_fn(|j| self.hess[i][j] + rhs.hess[i][j])),
+        }
+    }
+}
+
+impl Sub for Dual2 {
+    type Output = Self;
+    #[inline]
+    fn sub(self, rhs: Self) -> Self {
+        self + (-rhs)
+    }
+}
+
+impl Mul for Dual2 {
+    type Output = Self;
+    #[inline]
+    fn mul(self, rhs: Self) -> Self {
+        let (a, b) = (self, rhs);
+        Self {
+            re: a.re * b.re,
+            grad: [a.re * b.grad[0] + b.re * a.grad[0], a.re * b.grad[1] + b.re * a.grad[1]],
+            hess: core::array::from_fn(|i| {
+                core::array::from_fn(|j| {
+                    a.re * b.hess[i][j]
+                        + b.re * a.hess[i][j]
+                        + a.grad[i] * b.grad[j]
+                        + b.grad[i] * a.grad[j]
+                })
+            }),
+        }
+    }
+}
+
+impl Neg for Dual2 {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        self.scale(-1.0)
+    }
+}
+
+impl Ring for Dual2 {
+    #[inline]
+    fn constant(value: f64) -> Self {
+        Self { re: value, grad: [0.0; 2], hess: [[0.0; 2]; 2] }
+    }
+    #[inline]
+    fn scale(self, factor: f64) -> Self {
+        Self {
+            re: self.re * factor,
+            grad: self.grad.map(|g| g * factor),
+            hess: self.hess.map(|row| row.map(|h| h * factor)),
+        }
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = crate::trig::sin_cos(self.re);
+        (self.compose(s, c, -s), self.compose(c, -s, -c))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,6 +240,21 @@ mod tests {
         let y = x * s;
         assert!((y.re - 0.7 * 0.7f64.sin()).abs() < 1e-15);
         assert!((y.eps[0] - (0.7f64.sin() + 0.7 * 0.7f64.cos())).abs() < 1e-15);
+    }
+
+    #[test]
+    fn second_order_dual_gives_the_hessian() {
+        // f(a, b) = a^2 sin(b): grad (2 a sin b, a^2 cos b), hess [[2 sin b, 2 a cos b], [., -a^2 sin b]]
+        let (a0, b0) = (1.3f64, 0.4f64);
+        let a = Dual2::variable(a0, 0);
+        let b = Dual2::variable(b0, 1);
+        let f = a * a * b.sin_cos().0;
+        let close = |x: f64, y: f64| (x - y).abs() < 1e-14;
+        assert!(close(f.re, a0 * a0 * b0.sin()));
+        assert!(close(f.grad[0], 2.0 * a0 * b0.sin()) && close(f.grad[1], a0 * a0 * b0.cos()));
+        assert!(close(f.hess[0][0], 2.0 * b0.sin()));
+        assert!(close(f.hess[0][1], 2.0 * a0 * b0.cos()) && close(f.hess[1][0], f.hess[0][1]));
+        assert!(close(f.hess[1][1], -a0 * a0 * b0.sin()));
     }
 
     #[test]

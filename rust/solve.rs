@@ -97,6 +97,24 @@ impl Linearization {
     }
 }
 
+/// A least-squares residual `r(u)`: its value and Jacobian, and optionally its curvature.
+pub trait Residual {
+    /// `r(u)` and `dr/du`.
+    fn linearize(&mut self, u: &[f64; 2]) -> Linearization;
+
+    /// `sum_i r_i(u) d^2 r_i / du^2`, the part of the cost's Hessian that Gauss-Newton leaves
+    /// out. Zero (plain Gauss-Newton) unless the residual provides it.
+    fn curvature(&mut self, _u: &[f64; 2]) -> [[f64; 2]; 2] {
+        [[0.0; 2]; 2]
+    }
+}
+
+impl<F: FnMut(&[f64; 2]) -> Linearization> Residual for F {
+    fn linearize(&mut self, u: &[f64; 2]) -> Linearization {
+        self(u)
+    }
+}
+
 /// Minimises `|r(u)|^2` over the admissible inputs.
 ///
 /// The local solve starts from `starts[0]` (the warm start). If it does not converge — a
@@ -105,7 +123,7 @@ impl Linearization {
 /// lowest cost. Returns the input and the report; the input is always finite and admissible
 /// (`[0, 0]` if every residual was non-finite).
 pub fn solve_bounded_least_squares(
-    mut linearize: impl FnMut(&[f64; 2]) -> Linearization,
+    mut residual: impl Residual,
     starts: &[[f64; 2]],
     bounds: &InputBounds,
     settings: &SolverSettings,
@@ -113,7 +131,7 @@ pub fn solve_bounded_least_squares(
     let mut best: Option<([f64; 2], SolveReport)> = None;
     let mut iterations = 0;
     for start in starts {
-        let (u, report) = solve_from(&mut linearize, *start, bounds, settings);
+        let (u, report) = solve_from(&mut residual, *start, bounds, settings);
         iterations += report.iterations;
         if report.status == SolveStatus::Converged {
             return (u, SolveReport { iterations, ..report });
@@ -134,16 +152,19 @@ pub fn solve_bounded_least_squares(
     (u, SolveReport { iterations, ..report })
 }
 
-/// The local damped Gauss-Newton solve from one start.
+/// The local solve from one start: damped Gauss-Newton, which is Newton's method at a root;
+/// away from a root (a least-squares residual, or a bound that keeps the root out of reach)
+/// the residual's curvature completes the Hessian, when it is provided and keeps the Hessian
+/// positive definite, so the convergence stays quadratic.
 fn solve_from(
-    linearize: &mut impl FnMut(&[f64; 2]) -> Linearization,
+    residual: &mut impl Residual,
     start: [f64; 2],
     bounds: &InputBounds,
     settings: &SolverSettings,
 ) -> ([f64; 2], SolveReport) {
     let start = if start.iter().all(|s| s.is_finite()) { start } else { [0.0, 0.0] };
     let mut u = project(&start, bounds);
-    let mut point = linearize(&u);
+    let mut point = residual.linearize(&u);
     let report = |status, iterations, point: &Linearization| SolveReport {
         status,
         iterations,
@@ -158,22 +179,34 @@ fn solve_from(
         if cost.sqrt() <= settings.residual_tolerance {
             return (u, report(SolveStatus::Converged, iteration - 1, &point));
         }
-        let (hessian, gradient) = gauss_newton_model(&point, &u);
+        let (mut hessian, mut gradient) = gauss_newton_model(&point, &u);
         if is_singular(&hessian, settings.singular_tolerance) {
             return (u, report(SolveStatus::Singular, iteration - 1, &point));
         }
+        let near_root = cost.sqrt() <= NEAR_ROOT_RESIDUAL;
+        let mut curvature = [[0.0; 2]; 2];
+        if !near_root {
+            let second = residual.curvature(&u);
+            let full: [[f64; 2]; 2] =
+                core::array::from_fn(|a| core::array::from_fn(|b| hessian[a][b] + second[a][b]));
+            if second.iter().flatten().all(|x| x.is_finite()) && is_positive_definite(&full) {
+                for a in 0..2 {
+                    gradient[a] -= second[a][0] * u[0] + second[a][1] * u[1];
+                }
+                hessian = full;
+                curvature = second;
+            }
+        }
+        let newton = near_root || curvature != [[0.0; 2]; 2];
         let target = minimize_on_polygon(&hessian, &gradient, bounds);
         let step = [target[0] - u[0], target[1] - u[1]];
         let step_norm = (step[0] * step[0] + step[1] * step[1]).sqrt();
         let scale = 1.0 + (u[0] * u[0] + u[1] * u[1]).sqrt();
-        let near_root = cost.sqrt() <= NEAR_ROOT_RESIDUAL;
-        if estimated_error(step_norm, previous_step_norm, near_root) <= settings.step_tolerance * scale
-            || predicted_reduction(&point, &step, 1.0) <= FLAT_COST * cost
-        {
+        if estimated_error(step_norm, previous_step_norm, newton) <= settings.step_tolerance * scale {
             return (target, report(SolveStatus::Converged, iteration, &point));
         }
         previous_step_norm = Some(step_norm);
-        match line_search(linearize, &u, &step, &point) {
+        match line_search(residual, &u, &step, &point, &curvature) {
             Some((accepted, next)) => {
                 u = accepted;
                 point = next;
@@ -187,35 +220,47 @@ fn solve_from(
 /// Below this residual norm the problem is solved to a root, where Gauss-Newton is Newton's
 /// method and converges quadratically.
 const NEAR_ROOT_RESIDUAL: f64 = 1e-6;
+/// Relative changes of the cost below this are rounding: a step whose predicted decrease is
+/// that small is taken on the model's word, as the true cost cannot judge it.
+const COST_RESOLUTION: f64 = 8.0 * f64::EPSILON;
 
-/// When the Gauss-Newton model predicts a relative decrease of the cost below this, the cost
-/// cannot resolve any further progress: the answer is optimal to rounding.
-const FLAT_COST: f64 = 1e-13;
-
-/// The error left after taking a step of length `step`. Near a root, once the iteration
-/// contracts fast (`rho = step / previous <= 0.01`, the quadratic convergence of Newton's
-/// method) it is `step * rho / (1 - rho)`; otherwise (the first step, or the linear convergence
-/// of Gauss-Newton with a residual) it is taken as the step itself.
-fn estimated_error(step: f64, previous: Option<f64>, near_root: bool) -> f64 {
-    match previous {
-        Some(previous) if near_root && step <= 0.01 * previous => {
-            let rho = step / previous;
-            step * rho / (1.0 - rho)
-        }
-        _ => step,
+/// The error left after taking a step of length `step`, from the contraction
+/// `rho = step / previous` of the iteration. For Newton steps with `rho <= 0.01` (quadratic
+/// convergence) it is `step * rho / (1 - rho)`. Otherwise it is at least the step, and
+/// `step * rho / (1 - rho)` when the iteration contracts slowly (the linear convergence of
+/// Gauss-Newton with a residual).
+fn estimated_error(step: f64, previous: Option<f64>, newton: bool) -> f64 {
+    let Some(previous) = previous else { return step };
+    let rho = step / previous;
+    if newton && rho <= 0.01 {
+        step * rho / (1.0 - rho)
+    } else if rho < 1.0 {
+        step.max(step * rho / (1.0 - rho))
+    } else {
+        step
     }
 }
 
-/// The decrease of the cost the Gauss-Newton model predicts for `alpha * step`:
-/// `|r|^2 - |r + alpha J step|^2`.
-fn predicted_reduction(point: &Linearization, step: &[f64; 2], alpha: f64) -> f64 {
-    (0..3)
+/// The decrease of the cost its quadratic model predicts for `alpha * step`:
+/// `|r|^2 - |r + alpha J step|^2 - alpha^2 step^T C step` with `C` the residual's curvature
+/// (zero for Gauss-Newton).
+fn predicted_reduction(
+    point: &Linearization,
+    step: &[f64; 2],
+    alpha: f64,
+    curvature: &[[f64; 2]; 2],
+) -> f64 {
+    let linear: f64 = (0..3)
         .map(|i| {
             let r = point.residual[i];
             let moved = r + alpha * (point.jacobian[i][0] * step[0] + point.jacobian[i][1] * step[1]);
             r * r - moved * moved
         })
-        .sum()
+        .sum();
+    let bend = (0..2)
+        .map(|a| (0..2).map(|b| step[a] * curvature[a][b] * step[b]).sum::<f64>())
+        .sum::<f64>();
+    linear - alpha * alpha * bend
 }
 
 /// The Gauss-Newton model of `|r + J (u' - u)|^2` as `u'^T H u' / 2 + g^T u'` (up to a constant
@@ -236,6 +281,10 @@ fn gauss_newton_model(point: &Linearization, u: &[f64; 2]) -> ([[f64; 2]; 2], [f
     (hessian, gradient)
 }
 
+fn is_positive_definite(h: &[[f64; 2]; 2]) -> bool {
+    h[0][0] > 0.0 && h[0][0] * h[1][1] - h[0][1] * h[1][0] > 1e-12 * (h[0][0] + h[1][1]).powi(2)
+}
+
 fn is_singular(h: &[[f64; 2]; 2], tolerance: f64) -> bool {
     let det = h[0][0] * h[1][1] - h[0][1] * h[1][0];
     let trace = h[0][0] + h[1][1];
@@ -244,19 +293,27 @@ fn is_singular(h: &[[f64; 2]; 2], tolerance: f64) -> bool {
 
 /// Halves the step until the true cost falls by at least a tenth of what the Gauss-Newton
 /// model predicts for it (which stops the zig-zag of undamped Gauss-Newton steps); `None`
-/// after 30 halvings.
+/// after 30 halvings. A step whose predicted decrease is below the cost's resolution is taken
+/// whole.
 fn line_search(
-    linearize: &mut impl FnMut(&[f64; 2]) -> Linearization,
+    residual: &mut impl Residual,
     u: &[f64; 2],
     step: &[f64; 2],
     point: &Linearization,
+    curvature: &[[f64; 2]; 2],
 ) -> Option<([f64; 2], Linearization)> {
     let cost = point.cost();
+    if predicted_reduction(point, step, 1.0, curvature) <= COST_RESOLUTION * cost {
+        let target = [u[0] + step[0], u[1] + step[1]];
+        let next = residual.linearize(&target);
+        return next.is_finite().then_some((target, next));
+    }
     let mut alpha = 1.0;
     for _ in 0..30 {
         let trial = [u[0] + alpha * step[0], u[1] + alpha * step[1]];
-        let next = linearize(&trial);
-        if next.is_finite() && cost - next.cost() >= 0.1 * predicted_reduction(point, step, alpha) {
+        let next = residual.linearize(&trial);
+        let predicted = predicted_reduction(point, step, alpha, curvature);
+        if next.is_finite() && cost - next.cost() >= 0.1 * predicted {
             return Some((trial, next));
         }
         alpha *= 0.5;

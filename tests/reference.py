@@ -14,7 +14,11 @@ Points the contract leaves open, and the reading taken here:
   each wrapped to ``(-pi, pi]``;
 * the argmin of step 7 is global over the input set; when minimisers of equal cost lie apart the
   contract picks none, and the solution is flagged as not unique;
-* with ``skid="ignore"`` the eta used everywhere (model and crab angle) is 0.
+* with ``skid="ignore"`` the eta used everywhere (model and crab angle) is 0;
+* with ``skid="known"`` the eta told is extrapolated with the difference of the last two told
+  values (``skid_rate="extrapolate"``) or held (``"hold"``): the model's step ``j`` uses
+  ``eta + rate (j + 1/2) T`` and the crab angle for sample ``k + j`` uses ``eta + rate j T``
+  (LAW step 5).
 """
 
 from __future__ import annotations
@@ -116,6 +120,7 @@ class MacConfig:
     prediction: str = "measured"
     crab: bool = True
     skid: str = "ignore"
+    skid_rate: str = "extrapolate"
     delay_steps: int = 0
     v_max: float = 1.0
     w_max: float = 3.0
@@ -377,12 +382,22 @@ class ReferenceMac:
         self.reset()
 
     def reset(self) -> None:
-        """Forget the queue and the open-loop model state (first call after construction)."""
+        """Forget the queue, the open-loop model state, the last eta told and the last
+        reference (first call after construction)."""
         self._queue = [np.zeros(2) for _ in range(self.cfg.delay_steps)]
         self._model_state: Array | None = None
+        self._previous_eta: float | None = None
+        self._previous_reference: tuple[Array, float] | None = None
+        self._pending: tuple[float, Array, float] | None = None
 
     def _eta(self, eta: float | None) -> float:
         return float(eta) if self.cfg.skid == "known" else 0.0
+
+    def _rate(self, eta: float) -> float:
+        """LAW step 5: the rate from the last two values told (0 on the first call or held)."""
+        if self.cfg.skid != "known" or self.cfg.skid_rate == "hold" or self._previous_eta is None:
+            return 0.0
+        return (eta - self._previous_eta) / self.cfg.T
 
     def _model_now(self, pose: Array) -> Array:
         """LAW step 1: x_m(k)."""
@@ -397,28 +412,49 @@ class ReferenceMac:
         r0 = np.asarray(reference_now, dtype=float)
         r1 = np.asarray(reference_next, dtype=float)
         e = self._eta(eta)
+        rate = self._rate(e)
+        over_step = lambda j: e + rate * (j + 0.5) * cfg.T  # noqa: E731
+        at_sample = lambda j: e + rate * j * cfg.T  # noqa: E731
         x_m = self._model_now(p)
         xbar = x_m
-        for queued in self._queue:
-            xbar = phi(xbar, queued, e, cfg.T, cfg.order)
+        for j, queued in enumerate(self._queue):
+            xbar = phi(xbar, queued, over_step(j), cfg.T, cfg.order)
         y_k = output_map(p, cfg)
         offset = output_difference(y_k, output_map(x_m, cfg), cfg)
         y_hat = output_map(xbar, cfg) + offset
-        alpha = crab_angle(r0, r1, e, cfg)
-        shift = np.array([0.0, 0.0, alpha])
-        y_sp_now = output_map(r0 + shift, cfg)
-        y_sp_next = output_map(r1 + shift, cfg)
+        sigma = cfg.delay_steps + 1
+        if cfg.crab and (e != 0.0 or rate != 0.0):
+            alpha_next = crab_angle(r0, r1, at_sample(sigma), cfg)
+            previous = self._previous_reference
+            if previous is not None and np.array_equal(previous[0], r0):
+                alpha_now = previous[1]
+            else:
+                alpha_now = crab_angle(r0, r1, at_sample(sigma - 1), cfg)
+        else:
+            alpha_now = alpha_next = 0.0
+        self._pending = (e, r1, alpha_next)
+        y_sp_now = output_map(r0 + np.array([0.0, 0.0, alpha_now]), cfg)
+        y_sp_next = output_map(r1 + np.array([0.0, 0.0, alpha_next]), cfg)
         anchor = y_sp_now if cfg.reference == "tracking" else y_sp_next
         y_d = y_sp_next + cfg.epsilon * output_difference(y_hat, anchor, cfg)
-        return Problem(cfg=cfg, xbar=xbar, offset=offset, target=y_d, eta=e)
+        return Problem(cfg=cfg, xbar=xbar, offset=offset, target=y_d,
+                       eta=over_step(cfg.delay_steps))
 
     def issue(self, u, pose, eta=None) -> None:
-        """LAW step 8: queue the returned command and advance the open-loop model (step 1)."""
+        """LAW step 8: queue the returned command, advance the open-loop model (step 1), and
+        remember the eta told and the reference of this call (step 5)."""
         x_m = self._model_now(np.asarray(pose, dtype=float))
         pending = [*self._queue, np.asarray(u, dtype=float)]
         applied, self._queue = pending[0], pending[1:]
+        e = self._eta(eta)
         if self.cfg.prediction == "open-loop":
-            self._model_state = phi(x_m, applied, self._eta(eta), self.cfg.T, self.cfg.order)
+            step_eta = e + self._rate(e) * 0.5 * self.cfg.T
+            self._model_state = phi(x_m, applied, step_eta, self.cfg.T, self.cfg.order)
+        if self._pending is not None:
+            told, r1, alpha_next = self._pending
+            self._previous_eta = told
+            self._previous_reference = (r1, alpha_next)
+            self._pending = None
 
     def step(self, pose, reference_now, reference_next, eta=None) -> Solution:
         """One full call of the law (steps 1-8) issuing the reference's own minimiser."""

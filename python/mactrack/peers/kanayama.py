@@ -76,7 +76,8 @@ class KanayamaTracker:
     def reset(self) -> None:
         self.delay.reset()
 
-    def command(self, k: int, pose: FloatArray, eta: float | None) -> tuple[float, float]:
+    def command(self, k: int, pose: FloatArray, eta: float | None,
+                odometry: tuple[float, float] | None = None) -> tuple[float, float]:
         x, y, theta = self.delay.predict(checked_pose(pose), 0.0)
         j = k + self.delay.delay_steps
         x_r, y_r, theta_r = self.reference.pose(j)

@@ -202,7 +202,8 @@ class NmpcTracker:
         self._status = _SUCCESS
         self._eta = 0.0
 
-    def command(self, k: int, pose: FloatArray, eta: float | None) -> tuple[float, float]:
+    def command(self, k: int, pose: FloatArray, eta: float | None,
+                odometry: tuple[float, float] | None = None) -> tuple[float, float]:
         self._eta = float(eta) if self.wants_eta and eta is not None else 0.0
         if not math.isfinite(self._eta):
             raise ConfigError(f"eta = {eta}: expected a finite number [m/s]")

@@ -84,7 +84,8 @@ class PurePursuitTracker:
     def reset(self) -> None:
         self.delay.reset()
 
-    def command(self, k: int, pose: FloatArray, eta: float | None) -> tuple[float, float]:
+    def command(self, k: int, pose: FloatArray, eta: float | None,
+                odometry: tuple[float, float] | None = None) -> tuple[float, float]:
         x, y, theta = self.delay.predict(checked_pose(pose), 0.0)
         j = k + self.delay.delay_steps
         x_r, y_r, _ = self.reference.pose(j)
