@@ -323,8 +323,14 @@ impl MacLaw {
             core::array::from_fn(|i| 2.0 * self.previous[0][i] - self.previous[1][i]);
         let starts =
             [extrapolated, self.previous[0], [0.0, 0.0], [0.5 * s.bounds.v_max(), 0.0]];
-        let bounds = s.bounds.around(&self.previous[0]);
-        let (solution, report) = solve_bounded_least_squares(residual, &starts, &bounds, &s.solver);
+        let placed;
+        let bounds = if s.bounds.rate().is_some() {
+            placed = s.bounds.around(&self.previous[0]);
+            &placed
+        } else {
+            &s.bounds
+        };
+        let (solution, report) = solve_bounded_least_squares(residual, &starts, bounds, &s.solver);
         let control = match report.status {
             SolveStatus::Converged | SolveStatus::IterationCap => solution,
             SolveStatus::Singular | SolveStatus::NonFinite => [0.0, 0.0],

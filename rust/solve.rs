@@ -179,27 +179,31 @@ fn solve_from(
         if cost.sqrt() <= settings.residual_tolerance {
             return (u, report(SolveStatus::Converged, iteration - 1, &point));
         }
-        let (mut hessian, mut gradient) = gauss_newton_model(&point, &u);
+        let (hessian, gradient) = gauss_newton_model(&point, &u);
         if is_singular(&hessian, settings.singular_tolerance) {
             return (u, report(SolveStatus::Singular, iteration - 1, &point));
         }
-        let near_root = cost.sqrt() <= NEAR_ROOT_RESIDUAL;
+        let mut target = minimize_on_polygon(&hessian, &gradient, bounds);
+        let mut step = [target[0] - u[0], target[1] - u[1]];
+        // the residual left at the model's best: none for a root, some for least squares
+        let remaining = (point.cost() - predicted_reduction(&point, &step, 1.0, &[[0.0; 2]; 2]))
+            .max(0.0)
+            .sqrt();
         let mut curvature = [[0.0; 2]; 2];
-        if !near_root {
+        if remaining > NEAR_ROOT_RESIDUAL {
             let second = residual.curvature(&u);
             let full: [[f64; 2]; 2] =
                 core::array::from_fn(|a| core::array::from_fn(|b| hessian[a][b] + second[a][b]));
             if second.iter().flatten().all(|x| x.is_finite()) && is_positive_definite(&full) {
-                for a in 0..2 {
-                    gradient[a] -= second[a][0] * u[0] + second[a][1] * u[1];
-                }
-                hessian = full;
+                let shifted: [f64; 2] = core::array::from_fn(|a| {
+                    gradient[a] - second[a][0] * u[0] - second[a][1] * u[1]
+                });
+                target = minimize_on_polygon(&full, &shifted, bounds);
+                step = [target[0] - u[0], target[1] - u[1]];
                 curvature = second;
             }
         }
-        let newton = near_root || curvature != [[0.0; 2]; 2];
-        let target = minimize_on_polygon(&hessian, &gradient, bounds);
-        let step = [target[0] - u[0], target[1] - u[1]];
+        let newton = remaining <= NEAR_ROOT_RESIDUAL || curvature != [[0.0; 2]; 2];
         let step_norm = (step[0] * step[0] + step[1] * step[1]).sqrt();
         let scale = 1.0 + (u[0] * u[0] + u[1] * u[1]).sqrt();
         if estimated_error(step_norm, previous_step_norm, newton) <= settings.step_tolerance * scale {
@@ -217,8 +221,8 @@ fn solve_from(
     (u, report(SolveStatus::IterationCap, settings.max_iterations, &point))
 }
 
-/// Below this residual norm the problem is solved to a root, where Gauss-Newton is Newton's
-/// method and converges quadratically.
+/// When the linearised problem leaves less residual than this, it is solved to a root, where
+/// Gauss-Newton is Newton's method and converges quadratically.
 const NEAR_ROOT_RESIDUAL: f64 = 1e-6;
 /// Relative changes of the cost below this are rounding: a step whose predicted decrease is
 /// that small is taken on the model's word, as the true cost cannot judge it.

@@ -18,6 +18,9 @@ from dataclasses import dataclass, fields
 from mactrack.config import RobotConfig
 from mactrack.errors import ConfigError
 
+#: Gravity of the model [m/s^2] (MuJoCo's default, written into the MJCF).
+GRAVITY_M_S2 = 9.81
+
 
 @dataclass(frozen=True)
 class RobotBuild:
@@ -61,6 +64,22 @@ class RobotBuild:
     def total_mass_kg(self) -> float:
         """Chassis and both wheels [kg]."""
         return self.body_mass_kg + 2.0 * self.wheel_mass_kg
+
+    def tyre_load_share(self, robot: RobotConfig) -> float:
+        """The share of the robot's weight on the two tyres standing still: the chassis rests
+        on the axle and the caster by the lever rule (C at ``c`` ahead of H, the caster at
+        ``caster_offset_m``), the wheels on their own tyres."""
+        on_axle = (self.caster_offset_m - robot.c) / self.caster_offset_m
+        return (self.body_mass_kg * on_axle + 2.0 * self.wheel_mass_kg) / self.total_mass_kg
+
+    def grip_acceleration(self, robot: RobotConfig, friction: float) -> float:
+        """The largest horizontal acceleration of the centre of mass [m/s^2] the tyres can give
+        on a floor of Coulomb ``friction``: ``friction g`` times :meth:`tyre_load_share` (the
+        caster is frictionless). Any acceleration of C counts: along the track, centripetal
+        (``v w`` at H) and the ``c alpha`` of a yaw acceleration."""
+        if not _positive(friction):
+            raise ConfigError(f"friction = {friction!r}: expected a finite number > 0")
+        return friction * GRAVITY_M_S2 * self.tyre_load_share(robot)
 
     def wheel_damping(self, wheel_radius: float) -> float:
         """The velocity gain ``kv`` [N m s/rad] that gives a wheel carrying half the robot
@@ -118,7 +137,8 @@ def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float) -> str:
         for side in ("left", "right")
     )
     return f"""<mujoco model="durobo">
-  <option timestep="{build.timestep_s:.6g}" integrator="implicitfast" cone="elliptic"/>
+  <option timestep="{build.timestep_s:.6g}" gravity="0 0 {-GRAVITY_M_S2:.6g}"
+          integrator="implicitfast" cone="elliptic"/>
   <worldbody>
     <geom name="floor" type="plane" size="0 0 1" condim="3" priority="1"
           friction="{friction:.6g} 0 0"/>

@@ -2,16 +2,15 @@
 physics in place of seed eq. 6.
 
 At each sample ``k``: the pose of H is read from the simulation (with the noise of
-``[sensors]``), the controller computes a command (timed) from it and, when it takes them, from
-the wheel odometry of the last period (:meth:`MujocoPlant.odometry`), and the robot runs one
-period with the command that is due. The skid is not an input: ``eta(kT)`` is measured from the motion of H
+``[sensors]``), the controller computes a command (timed) from it and from the wheel odometry
+of the last period (:meth:`MujocoPlant.odometry`), and the robot runs one period with the
+command that is due. The skid is not an input: ``eta(kT)`` is measured from the motion of H
 (seed eq. 5) and stored where :class:`~mactrack.sim.SimResult` keeps the plant's skid, so the
 metrics and figures of the built-in simulator apply unchanged. ``[skid]`` is not used.
 """
 
 from __future__ import annotations
 
-import inspect
 import math
 import time
 
@@ -40,9 +39,9 @@ def simulate_physics(
     with ``tracker`` (default: the MAC controller of the configuration).
 
     The robot starts at ``[sim]`` start, at rest, or with ``rolling_start`` already moving at
-    the reference speeds of ``t = 0``. A tracker that ``wants_eta`` is told the measured skid;
-    one whose ``command`` takes ``odometry`` is told, from ``k = 1`` on, the ``(v, w)`` the
-    wheels turned over the last period.
+    the reference speeds of ``t = 0``. A tracker that ``wants_eta`` is told the measured skid.
+    From ``k = 1`` on every tracker is told the odometry: the ``(v, w)`` the wheels turned over
+    the last period, what wheel encoders measure.
     """
     started = time.perf_counter()
     tracker = tracker if tracker is not None else MacTracking.from_config(config)
@@ -67,15 +66,14 @@ def simulate_physics(
     status = np.empty(steps, dtype=object)
     step_time_ns = np.empty(steps)
     clock = time.perf_counter_ns
-    with_odometry = takes_odometry(tracker)
     for k in range(steps):
         state[k] = plant.pose()
         eta[k] = plant.skid_velocity()
         measured[k] = state[k] + noise[k]
         told = float(eta[k]) if tracker.wants_eta else None
-        odometry = {"odometry": plant.odometry() if k > 0 else None} if with_odometry else {}
+        odometry = plant.odometry() if k > 0 else None
         before = clock()
-        command = tracker.command(k, measured[k], told, **odometry)
+        command = tracker.command(k, measured[k], told, odometry)
         step_time_ns[k] = clock() - before
         control[k] = command
         status[k] = tracker.last_status
@@ -112,12 +110,6 @@ def simulate_physics(
     )
     result.wall_time_s = time.perf_counter() - started
     return result
-
-
-def takes_odometry(tracker: Tracker) -> bool:
-    """Whether ``tracker.command`` has an ``odometry`` parameter (the :class:`Tracker`
-    protocol's; a controller written before it has none and is called without it)."""
-    return "odometry" in inspect.signature(tracker.command).parameters
 
 
 def sensor_noise(config: Config, samples: int) -> FloatArray:

@@ -59,17 +59,18 @@ def plot_skid(results: Sequence[SimResult], title: str,
 
 
 def save_physics_figures(results_by_friction: Mapping[float, Sequence[SimResult]],
-                         out_dir: Path) -> list[Path]:
-    """Writes, for each friction ``MU``, ``physics-path-muMU.png`` (the paths of H against the
-    reference) and ``physics-skid-muMU.png`` (:func:`plot_skid`)."""
+                         out_dir: Path, case: str) -> list[Path]:
+    """Writes, for each friction ``MU`` of the runs of ``case``, ``physics-path-CASE-muMU.png``
+    (the paths of H against the reference) and ``physics-skid-CASE-muMU.png``
+    (:func:`plot_skid`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for friction, results in results_by_friction.items():
-        title = f"friction {friction:g}"
+        title = f"{case}, friction {friction:g}"
         path_fig = plot_path(results)
         path_fig.axes[0].set_title(f"{title}: path of H")
         for stem, fig in (("path", path_fig), ("skid", plot_skid(results, title))):
-            path = out_dir / f"physics-{stem}-mu{friction:g}.png"
+            path = out_dir / f"physics-{stem}-{case}-mu{friction:g}.png"
             fig.savefig(path, dpi=120)
             plt.close(fig)
             written.append(path)

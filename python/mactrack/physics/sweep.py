@@ -27,13 +27,17 @@ PEER = "kanayama"
 
 @dataclass(frozen=True)
 class PhysicsRun:
-    """One run: the floor friction, MAC's skid mode (``None`` for the peer), the controller
-    and the time series with their metrics."""
+    """One run: the case (configuration) it belongs to, the floor friction, MAC's skid mode
+    (``None`` for the peer), the controller, the time series with their metrics, and the
+    largest acceleration the tyres give on that floor
+    (:meth:`~mactrack.physics.build.RobotBuild.grip_acceleration`)."""
 
+    case: str
     friction: float
     skid: str | None
     controller: str
     result: SimResult
+    grip_acceleration: float
 
 
 def physics_trackers(config: Config) -> list[tuple[str | None, str, Tracker]]:
@@ -55,15 +59,18 @@ def run_sweep(
     build: RobotBuild | None = None,
     rolling_start: bool = False,
     progress: Callable[[PhysicsRun], None] | None = None,
+    case: str = "config",
 ) -> list[PhysicsRun]:
-    """Every controller of :func:`physics_trackers` on every friction, in that order;
-    ``progress`` is called after each run."""
+    """Every controller of :func:`physics_trackers` on every friction, in that order, the
+    runs named ``case``; ``progress`` is called after each run."""
+    build = build if build is not None else RobotBuild()
     runs = []
     for friction in frictions:
+        grip = build.grip_acceleration(config.robot, friction)
         for skid, controller, tracker in physics_trackers(config):
             result = simulate_physics(config, friction, tracker, build=build,
                                       rolling_start=rolling_start)
-            run = PhysicsRun(friction, skid, controller, result)
+            run = PhysicsRun(case, friction, skid, controller, result, grip)
             runs.append(run)
             if progress is not None:
                 progress(run)
@@ -84,33 +91,39 @@ def skid_metrics(result: SimResult) -> dict[str, float]:
     }
 
 
+def controller_name(run: PhysicsRun) -> str:
+    """``"mac ignore"``, ``"mac estimate"``, ``"kanayama"``."""
+    return run.controller if run.skid is None else f"{run.controller} {run.skid}"
+
+
 def realtime_factor(result: SimResult) -> float:
     """Simulated time over wall time of the whole run (physics, controller, bookkeeping)."""
     return float(result.t[-1] / result.wall_time_s)
 
 
 def physics_row(run: PhysicsRun) -> dict[str, Any]:
-    """``{friction, skid, controller, <metrics>, <skid metrics>, wall_time_s,
-    realtime_factor}``, one row of ``physics.json``."""
+    """``{case, friction, skid, controller, <metrics>, <skid metrics>, grip_acceleration,
+    wall_time_s, realtime_factor}``, one row of ``physics.json``."""
     result = run.result
     return {
+        "case": run.case,
         "friction": run.friction,
         "skid": run.skid,
         "controller": run.controller,
         **result.metrics,
         **skid_metrics(result),
+        "grip_acceleration": run.grip_acceleration,
         "wall_time_s": result.wall_time_s,
         "realtime_factor": realtime_factor(result),
     }
 
 
 def format_run(run: PhysicsRun) -> str:
-    """One progress line: friction, controller, headline metrics, speed."""
+    """One progress line: case, friction, controller, headline metrics, speed."""
     m = run.result.metrics
-    name = run.controller if run.skid is None else f"{run.controller} {run.skid}"
     eta = skid_metrics(run.result)
     return (
-        f"friction {run.friction:<5g} {name:13s}"
+        f"{run.case:16s} friction {run.friction:<5g} {controller_name(run):13s}"
         f" rms_pos_settled {float(m['rms_pos_settled']) * 1e3:9.3f} mm"
         f"  max {float(m['max_pos']) * 1e3:8.1f} mm"
         f"  rms_eta_settled {eta['rms_eta_settled'] * 1e3:7.2f} mm/s"

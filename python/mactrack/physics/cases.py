@@ -1,0 +1,41 @@
+"""What ``mactrack physics`` runs by default: configurations (TOML files beside this module,
+read by :func:`mactrack.config.load_config` like the scenarios) with the way the robot starts.
+
+- ``fig8-flying``: the standard figure-eight, on the path and at its speeds from ``t = 0``;
+- ``fig8-fast-flying``: the same on a 24 s lap, where the skid is 2.7 times larger;
+- ``fig8-rest``: the standard figure-eight from the seed's start, at rest and 15 deg off.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+
+from mactrack.config import Config, load_config
+
+
+@dataclass(frozen=True)
+class PhysicsCase:
+    """A configuration file of this package and how the robot starts on it."""
+
+    #: The file's stem, also the case's name in ``physics.json``.
+    name: str
+    #: Start already moving at the reference speeds of ``t = 0`` (else at rest).
+    rolling_start: bool
+
+    def config(self) -> Config:
+        """The case's configuration, validated by the loader."""
+        with resources.as_file(resources.files(__package__) / f"{self.name}.toml") as path:
+            return load_config(path)
+
+
+#: Name -> case, in the order reports list them.
+PHYSICS_CASES: Mapping[str, PhysicsCase] = {
+    case.name: case
+    for case in (
+        PhysicsCase("fig8-flying", rolling_start=True),
+        PhysicsCase("fig8-fast-flying", rolling_start=True),
+        PhysicsCase("fig8-rest", rolling_start=False),
+    )
+}
