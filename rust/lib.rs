@@ -43,4 +43,4 @@ pub use model::{ControlAffineModel, SkidAugmentedUnicycle, SkiddingUnicycle};
 pub use output::OutputMap;
 pub use solve::{SolveReport, SolveStatus, SolverSettings};
 pub use taylor::{taylor_map, taylor_step, MAX_ORDER};
-pub use tracker::{MacTracker, SkidRate, SkidSource, TrackerStep};
+pub use tracker::{MacTracker, Measurement, SkidRate, SkidSource, TrackerStep};

@@ -20,6 +20,15 @@ pub enum SkidSource {
     Estimate(Box<SkidEstimator>),
 }
 
+/// What a measured pose holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Measurement {
+    /// An absolute position and a heading.
+    Pose,
+    /// A heading; the position is dead-reckoned and does not inform the skid estimate.
+    HeadingOnly,
+}
+
 /// How the law's model carries `eta` over its prediction horizon.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SkidRate {
@@ -90,7 +99,9 @@ impl MacTracker {
     /// One control step. `eta` must be given exactly when the source is [`SkidSource::Known`].
     /// When estimating, the law works from the filtered pose and the estimated skid; the
     /// estimator's process input over the last period is `odometry` (the `[v, w]` the wheels
-    /// measured) when given, else the command the law says was applied.
+    /// measured) when given, else the command the law says was applied. `measurement` says
+    /// whether `pose` holds an absolute position or only a heading (with a dead-reckoned
+    /// position, which cannot show skid).
     pub fn step(
         &mut self,
         pose: &[f64; 3],
@@ -98,6 +109,7 @@ impl MacTracker {
         reference_next: &[f64; 3],
         eta: Option<f64>,
         odometry: Option<[f64; 2]>,
+        measurement: Measurement,
     ) -> Result<TrackerStep, Error> {
         if let Some(measured) = &odometry {
             crate::error::check_finite("odometry", measured)?;
@@ -112,7 +124,10 @@ impl MacTracker {
             }
             (SkidSource::Estimate(estimator), None) => {
                 let moved = odometry.or(self.last_applied);
-                let estimate = estimator.update(pose, moved.as_ref())?;
+                let estimate = match measurement {
+                    Measurement::Pose => estimator.update(pose, moved.as_ref())?,
+                    Measurement::HeadingOnly => estimator.update_heading_only(pose, moved.as_ref())?,
+                };
                 let skid = SkidForecast { eta: estimate.eta, eta_rate: estimate.eta_rate };
                 (estimate.pose, skid, Some(estimate))
             }

@@ -1,5 +1,5 @@
-"""The MuJoCo robot: its model, the skid its contacts produce, the closed loop and the
-``mactrack physics`` command."""
+"""The MuJoCo robot: its model, the skid its contacts produce, the closed loop, the default
+cases and the ``mactrack physics`` command."""
 
 from __future__ import annotations
 
@@ -18,11 +18,14 @@ from mactrack.cli import main  # noqa: E402
 from mactrack.config import Config, config_from_dict  # noqa: E402
 from mactrack.errors import ConfigError  # noqa: E402
 from mactrack.metrics import METRIC_KEYS  # noqa: E402
+from mactrack.paths import path_from_config  # noqa: E402
 from mactrack.physics import (  # noqa: E402
+    PHYSICS_CASES,
     MujocoPlant,
     RobotBuild,
     heading_from_quaternion,
     lateral_skid_velocity,
+    path_demand,
     robot_mjcf,
     simulate_physics,
 )
@@ -87,6 +90,26 @@ def test_robot_stands_on_two_tyres_and_a_frictionless_caster() -> None:
         assert contacts[tyre].friction[0] == pytest.approx(0.7)
 
 
+def test_grip_comes_from_the_weight_on_the_tyres() -> None:
+    config = scenario_config("fig8-noslip")
+    plant = MujocoPlant(config, friction=0.5)
+    plant.place(np.zeros(3))
+    model, data = plant.model, plant.data
+    normal = {"tyres": 0.0, "caster": 0.0}
+    for i in range(data.ncon):
+        force = np.zeros(6)
+        mujoco.mj_contactForce(model, data, i, force)
+        names = {model.geom(data.contact[i].geom1).name, model.geom(data.contact[i].geom2).name}
+        normal["caster" if "caster" in names else "tyres"] += force[0]
+    build = plant.build
+    weight = build.total_mass_kg * 9.81
+    assert normal["tyres"] + normal["caster"] == pytest.approx(weight, rel=1e-3)
+    share = build.tyre_load_share(config.robot)
+    assert normal["tyres"] / weight == pytest.approx(share, abs=1e-3)
+    assert share == pytest.approx(0.572, abs=1e-3)
+    assert build.grip_acceleration(config.robot, 0.1) == pytest.approx(0.1 * 9.81 * share)
+
+
 def test_bad_build_and_friction_name_the_argument() -> None:
     robot = scenario_config("fig8-noslip").robot
     with pytest.raises(ConfigError, match="body_mass_kg"):
@@ -99,6 +122,8 @@ def test_bad_build_and_friction_name_the_argument() -> None:
         robot_mjcf(robot, RobotBuild(caster_offset_m=0.05), 1.0)
     with pytest.raises(ConfigError, match="timestep_s"):
         MujocoPlant(scenario_config("fig8-noslip"), 1.0, RobotBuild(timestep_s=0.003))
+    with pytest.raises(ConfigError, match="friction"):
+        RobotBuild().grip_acceleration(robot, 0.0)
 
 
 # --------------------------------------------------------------------------- skid measurement
@@ -184,6 +209,90 @@ def test_sensor_noise_reaches_the_controller_not_the_errors() -> None:
     assert np.std(noise[:, 2]) == pytest.approx(math.radians(1.0), rel=0.2)
 
 
+class HoldCommand:
+    """A tracker that always asks for the same ``(v, w)`` and keeps what it is told."""
+
+    label = "hold"
+    wants_eta = False
+    last_status = "converged"
+    last_eta = 0.0
+
+    def __init__(self, v: float, w: float) -> None:
+        self.v, self.w = v, w
+        self.odometry: list[tuple[float, float] | None] = []
+
+    def reset(self) -> None:
+        self.odometry = []
+
+    def command(self, k: int, pose: np.ndarray, eta: float | None,
+                odometry: tuple[float, float] | None = None) -> tuple[float, float]:
+        self.odometry.append(odometry)
+        return self.v, self.w
+
+
+def test_every_tracker_is_told_the_wheel_odometry() -> None:
+    tracker = HoldCommand(0.3, 0.4)
+    result = simulate_physics(config_from_dict(SHORT_FIG8), 1.0, tracker)
+    assert tracker.odometry[0] is None  # no period behind the first sample
+    told = np.array(tracker.odometry[1:])
+    assert told.shape == (result.control.shape[0] - 1, 2)
+    # after the motors' spin-up the wheels turn nearly as commanded (the P speed loop lags
+    # a little under the load of the turn), and the body moves as they say
+    np.testing.assert_allclose(told[20:, 0], 0.3, rtol=0.01)
+    np.testing.assert_allclose(told[20:, 1], 0.4, rtol=0.06)
+    yaw_rate = np.diff(result.state[:, 2]) / 0.1
+    np.testing.assert_allclose(told[20:, 1], yaw_rate[20:-1], rtol=0.01)
+
+
+# --------------------------------------------------------------------------- the cases
+
+
+def test_cases_start_where_they_say() -> None:
+    assert list(PHYSICS_CASES) == ["fig8-flying", "fig8-fast-flying", "fig8-rest"]
+    for name, case in PHYSICS_CASES.items():
+        config = case.config()
+        assert case.name == name and config.path.kind == "figure8"
+        assert case.rolling_start == name.endswith("flying")
+        heading = math.degrees(float(path_from_config(config).pose(np.zeros(1))[0, 2]))
+        if case.rolling_start:  # on the path, along it
+            assert config.sim.start_heading_deg == pytest.approx(heading)
+        else:  # the seed's start
+            assert config.sim.start_heading_deg == pytest.approx(heading - 15.0)
+
+
+def test_path_demand_of_a_circle_is_the_closed_form() -> None:
+    config = config_from_dict({"path": {"kind": "circle", "size": 1.5, "period": 12.0},
+                               "sim": {"duration": 12.0}, "metrics": {"settle_time": 1.0}})
+    w = 2.0 * math.pi / 12.0
+    demand = path_demand(config)
+    assert demand.speed_m_s == pytest.approx(1.5 * w)
+    assert demand.turn_rate_rad_s == pytest.approx(w)
+    # centripetal v w at H; C, c ahead on the tangent, adds c w^2 backwards along it
+    assert demand.com_acceleration_m_s2 == pytest.approx(math.hypot(1.5 * w**2, 0.1 * w**2))
+
+
+def test_fast_case_is_within_the_robot_and_near_the_grip_of_friction_0_1() -> None:
+    config = PHYSICS_CASES["fig8-fast-flying"].config()
+    demand = path_demand(config)
+    assert demand.speed_m_s < config.robot.v_max and demand.turn_rate_rad_s < config.robot.w_max
+    build = RobotBuild()
+    assert 0.5 < demand.com_acceleration_m_s2 / build.grip_acceleration(config.robot, 0.1) < 0.7
+    assert demand.com_acceleration_m_s2 > build.grip_acceleration(config.robot, 0.05)
+
+
+@pytest.mark.parametrize("name", ["fig8-flying", "fig8-fast-flying"])
+def test_estimate_halves_the_settled_error_at_friction_0_1(name: str) -> None:
+    case = PHYSICS_CASES[name]
+    settled = {}
+    for skid in ("ignore", "estimate"):
+        config = case.config().with_changes({"controller": {"skid": skid}})
+        result = simulate_physics(config, 0.1, rolling_start=case.rolling_start)
+        assert result.metrics["solver_failures"] == 0
+        settled[skid] = result.metrics["rms_pos_settled"]
+    assert settled["ignore"] < 0.002  # the tyres hold: a creep skid of 1-2 mm/s
+    assert settled["estimate"] <= 0.5 * settled["ignore"]
+
+
 # --------------------------------------------------------------------------- the command
 
 
@@ -205,18 +314,23 @@ def test_command_writes_rows_and_figures(tmp_path: Path,
                  "--out", str(out)])
     assert code == 0
     progress = [line for line in capsys.readouterr().out.splitlines()
-                if line.startswith("friction")]
+                if line.startswith("short ")]
     assert len(progress) == 3
     rows = json.loads((out / "physics.json").read_text(encoding="utf-8"))
-    assert [(r["friction"], r["skid"], r["controller"]) for r in rows] == [
-        (0.3, "ignore", "mac"), (0.3, "estimate", "mac"), (0.3, None, "kanayama")
+    assert [(r["case"], r["friction"], r["skid"], r["controller"]) for r in rows] == [
+        ("short", 0.3, "ignore", "mac"), ("short", 0.3, "estimate", "mac"),
+        ("short", 0.3, None, "kanayama"),
     ]
     for row in rows:
         assert set(METRIC_KEYS) <= set(row)
         assert row["realtime_factor"] > 1.0
         assert math.isfinite(row["rms_eta_settled"])
+        assert row["grip_acceleration"] == pytest.approx(0.3 * 9.81 * 0.572, rel=1e-3)
     for stem in ("path", "skid"):
-        assert_real_png(out / f"physics-{stem}-mu0.3.png")
+        assert_real_png(out / f"physics-{stem}-short-mu0.3.png")
+    table = (out / "physics.md").read_text(encoding="utf-8")
+    assert table.startswith("**short**: the path asks for up to 0.44 m/s")
+    assert "| 0.3 | 1.68 | mac ignore |" in table and table.count("\n| 0.3 |") == 3
 
 
 def test_command_rejects_a_bad_friction(capsys: pytest.CaptureFixture[str]) -> None:
@@ -224,3 +338,15 @@ def test_command_rejects_a_bad_friction(capsys: pytest.CaptureFixture[str]) -> N
         main(["physics", "--friction", "-1"])
     assert exit_info.value.code == 2
     assert "--friction" in capsys.readouterr().err
+
+
+def test_command_rejects_a_bad_case_and_a_start_the_cases_fix(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["physics", "--case", "fig8-ice", "--out", str(tmp_path)]) == 2
+    assert "--case 'fig8-ice': expected one of fig8-flying" in capsys.readouterr().err
+    assert main(["physics", "--rolling-start", "--out", str(tmp_path)]) == 2
+    assert "--rolling-start" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        main(["physics", "--case", "fig8-rest", "--config", "x.toml"])
+    assert exit_info.value.code == 2
+    assert "--config" in capsys.readouterr().err

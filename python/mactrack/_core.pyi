@@ -77,6 +77,7 @@ class MacController:
         reference_next: ArrayLike,
         eta: float | None = None,
         odometry: ArrayLike | None = None,
+        has_position: bool = True,
     ) -> tuple[float, float]: ...
     def reset(self) -> None: ...
     @property

@@ -12,7 +12,7 @@ use crate::estimator::{EstimatorSettings, SkidEstimator};
 use crate::mac::{MacLaw, MacSettings, Prediction, ReferenceForm};
 use crate::output::OutputMap;
 use crate::solve::{SolveReport, SolverSettings};
-use crate::tracker::{MacTracker, SkidRate, SkidSource, TrackerStep};
+use crate::tracker::{MacTracker, Measurement, SkidRate, SkidSource, TrackerStep};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMacController>()?;
@@ -207,8 +207,9 @@ impl PyMacController {
     /// reference poses at `(k + sigma - 1) T` and `(k + sigma) T`. `eta` [m/s] is required
     /// when `skid == "known"` and refused otherwise. `odometry`, optional, is the `(v, w)`
     /// the wheel encoders measured over the last period; the skid estimator then predicts with
-    /// it instead of the command it assumes was applied.
-    #[pyo3(signature = (pose, reference_now, reference_next, eta = None, odometry = None))]
+    /// it instead of the command it assumes was applied. `has_position=False` says the pose's
+    /// position is dead-reckoned, not a fix: the skid estimate is then held.
+    #[pyo3(signature = (pose, reference_now, reference_next, eta = None, odometry = None, has_position = true))]
     fn step(
         &mut self,
         pose: &Bound<'_, PyAny>,
@@ -216,6 +217,7 @@ impl PyMacController {
         reference_next: &Bound<'_, PyAny>,
         eta: Option<&Bound<'_, PyAny>>,
         odometry: Option<&Bound<'_, PyAny>>,
+        has_position: bool,
     ) -> PyResult<(f64, f64)> {
         let pose = vector::<3>(pose, "pose")?;
         let now = vector::<3>(reference_now, "reference_now")?;
@@ -223,7 +225,9 @@ impl PyMacController {
         let eta = eta.filter(|e| !e.is_none()).map(|e| scalar(e, "eta")).transpose()?;
         let odometry =
             odometry.filter(|o| !o.is_none()).map(|o| vector::<2>(o, "odometry")).transpose()?;
-        let result = self.tracker.step(&pose, &now, &next, eta, odometry).map_err(to_py)?;
+        let measurement = if has_position { Measurement::Pose } else { Measurement::HeadingOnly };
+        let result =
+            self.tracker.step(&pose, &now, &next, eta, odometry, measurement).map_err(to_py)?;
         self.last = Some(result);
         Ok((result.step.control[0], result.step.control[1]))
     }

@@ -1,4 +1,4 @@
-"""``mactrack physics``: the figure-eight on a MuJoCo robot whose skid comes from the contacts,
+"""``mactrack physics``: figure-eights on a MuJoCo robot whose skid comes from the contacts,
 on floors of several frictions."""
 
 from __future__ import annotations
@@ -11,11 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from mactrack.config import load_config
-from mactrack.errors import MactrackError
-from mactrack.scenarios import scenario_config
-
-#: The configuration run when ``--config`` is not given.
-DEFAULT_SCENARIO = "fig8-noslip"
+from mactrack.errors import ConfigError, MactrackError
 
 
 def _friction(text: str) -> float:
@@ -33,25 +29,31 @@ def register(subparsers: Any) -> None:
     """Adds the ``physics`` subcommand."""
     parser = subparsers.add_parser(
         "physics",
-        help="track the path on a MuJoCo robot whose skid comes from the contacts",
+        help="track figure-eights on a MuJoCo robot whose skid comes from the contacts",
         description=(
-            "Runs the path (default: the fig8-noslip scenario) on a rigid-body robot in "
-            "MuJoCo (free base, two wheels on velocity-controlled motors, a frictionless "
-            "caster) on a floor of each friction, with the MAC controller's skid modes "
-            "'ignore' and 'estimate' and Kanayama's law. The skid is measured from the motion "
-            "(seed eq. 5), not prescribed: [skid] is not used. Writes OUT/physics.json and, "
-            "per friction, the paths and the skid velocity as PNG. Needs mujoco (the "
+            "Runs paths on a rigid-body robot in MuJoCo (free base, two wheels on "
+            "velocity-controlled motors, a frictionless caster) on a floor of each friction, "
+            "with the MAC controller's skid modes 'ignore' and 'estimate' and Kanayama's law. "
+            "The skid is measured from the motion (seed eq. 5), not prescribed: [skid] is not "
+            "used. By default runs the cases fig8-flying, fig8-fast-flying and fig8-rest. "
+            "Writes OUT/physics.json (one row per run), OUT/physics.md (the table) and, per "
+            "case and friction, the paths and the skid velocity as PNG. Needs mujoco (the "
             "'physics' extra)."
         ),
     )
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--case", nargs="+", metavar="NAME",
+                        help="which built-in cases (default: all)")
+    source.add_argument("--config", type=Path, metavar="FILE",
+                        help="a configuration (TOML) instead of the cases")
+    parser.add_argument("--rolling-start", action="store_true",
+                        help="with --config: start moving at the reference speeds of t = 0 "
+                             "instead of at rest")
     parser.add_argument("--friction", type=_friction, nargs="+", metavar="MU",
                         help="floor friction coefficient(s) (default: 1.0 0.3 0.1 0.05)")
-    parser.add_argument("--config", type=Path, metavar="FILE",
-                        help=f"configuration (TOML; default: the {DEFAULT_SCENARIO} scenario)")
     parser.add_argument("--out", type=Path, default=Path("physics-out"), metavar="DIR",
-                        help="directory for physics.json and the figures (default: physics-out)")
-    parser.add_argument("--rolling-start", action="store_true",
-                        help="start moving at the reference speeds of t = 0 instead of at rest")
+                        help="directory for physics.json, physics.md and the figures "
+                             "(default: physics-out)")
     parser.set_defaults(handler=run)
 
 
@@ -59,7 +61,9 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``mactrack physics``."""
     try:
         from mactrack.physics import DEFAULT_FRICTIONS, physics_row, run_sweep
+        from mactrack.physics.cases import PHYSICS_CASES
         from mactrack.physics.plots import save_physics_figures
+        from mactrack.physics.report import physics_table
         from mactrack.physics.sweep import format_run, realtime_factor
     except ModuleNotFoundError as missing:
         if missing.name != "mujoco":
@@ -67,21 +71,39 @@ def run(args: argparse.Namespace) -> int:
         raise MactrackError(
             "mujoco is not installed; install the physics extra: pip install 'mactrack[physics]'"
         ) from None
-    config = load_config(args.config) if args.config else scenario_config(DEFAULT_SCENARIO)
+    if args.config is not None:
+        sources = [(args.config.stem, load_config(args.config), args.rolling_start)]
+    else:
+        if args.rolling_start:
+            raise ConfigError("--rolling-start applies to --config; each case has its own start")
+        names = args.case or list(PHYSICS_CASES)
+        unknown = [name for name in names if name not in PHYSICS_CASES]
+        if unknown:
+            raise ConfigError(
+                f"--case {unknown[0]!r}: expected one of {', '.join(PHYSICS_CASES)}"
+            )
+        sources = [(name, PHYSICS_CASES[name].config(), PHYSICS_CASES[name].rolling_start)
+                   for name in names]
     frictions = tuple(args.friction) if args.friction else DEFAULT_FRICTIONS
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    runs = run_sweep(config, frictions, rolling_start=args.rolling_start,
-                     progress=lambda r: print(format_run(r), flush=True))
-    by_friction: dict[float, list[Any]] = {}
-    for r in runs:
-        by_friction.setdefault(r.friction, []).append(r.result)
-    for figure in save_physics_figures(by_friction, out):
-        print(f"  wrote {figure}", flush=True)
+    runs = []
+    for case, config, rolling_start in sources:
+        case_runs = run_sweep(config, frictions, rolling_start=rolling_start, case=case,
+                              progress=lambda r: print(format_run(r), flush=True))
+        by_friction: dict[float, list[Any]] = {}
+        for r in case_runs:
+            by_friction.setdefault(r.friction, []).append(r.result)
+        for figure in save_physics_figures(by_friction, out, case):
+            print(f"  wrote {figure}", flush=True)
+        runs.extend(case_runs)
     physics_path = out / "physics.json"
-    rows = [physics_row(r) for r in runs]
-    physics_path.write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
+    physics_path.write_text(json.dumps([physics_row(r) for r in runs], indent=2) + "\n",
+                            encoding="utf-8")
+    table_path = out / "physics.md"
+    table_path.write_text(physics_table(runs), encoding="utf-8")
     speed = statistics.median(realtime_factor(r.result) for r in runs)
     print(f"median speed {speed:.0f}x real time over {len(runs)} runs")
     print(f"wrote {physics_path}")
+    print(f"wrote {table_path}")
     return 0

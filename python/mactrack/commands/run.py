@@ -16,6 +16,9 @@ _REPLY_TIMEOUT_PERIODS = 0.2
 _MIN_REPLY_TIMEOUT_S = 0.005
 #: Times a request is sent again within one cycle.
 _RETRIES = 1
+#: The sensor noise the skid estimator assumes on the robot when ``[estimator]`` does not set
+#: it: the compass's ~1 deg (DU-ROBO-PROTOCOL.md) and a 5 mm position fix.
+ROBOT_SENSOR_NOISE = {"position_noise": 0.005, "heading_noise_deg": 1.0}
 
 
 def register(subparsers: Any) -> None:
@@ -76,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
         declination_rad=math.radians(args.declination_deg),
         settle_time_s=config.metrics.settle_time,
     )
-    controller = MacController.from_config(config)
+    unset = {k: v for k, v in ROBOT_SENSOR_NOISE.items() if getattr(config.estimator, k) is None}
+    controller = MacController.from_config(config.with_changes({"estimator": unset}))
     path = path_from_config(config)
     log = CycleLog(args.log) if args.log else None
     try:

@@ -313,7 +313,14 @@ class MacLoop:
             np.array([t_s, t_s + (sigma - 1) * period_s, t_s + sigma * period_s])
         )
         pose = np.array([estimate.x_m, estimate.y_m, estimate.yaw_rad])
-        v_m_s, w_rad_s = (float(u) for u in self.controller.step(pose, reference[1], reference[2]))
+        command = self.controller.step(
+            pose,
+            reference[1],
+            reference[2],
+            odometry=(estimate.v_m_s, estimate.w_rad_s),
+            has_position=estimate.from_fix,
+        )
+        v_m_s, w_rad_s = (float(u) for u in command)
         self._record_pose(row, state.robot_time_s, estimate, reference[0], t_s)
         left_rad_s, right_rad_s, saturated = self._wheel_command(v_m_s, w_rad_s)
         summary.saturated_cycles += saturated
