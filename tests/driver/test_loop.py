@@ -51,6 +51,8 @@ class ScriptedController:
         reference_now: NDArray[np.float64],
         reference_next: NDArray[np.float64],
         eta: float | None = None,
+        odometry: tuple[float, float] | None = None,
+        has_position: bool = True,
     ) -> tuple[float, float]:
         self.steps += 1
         if self.steps == self.bad_step:

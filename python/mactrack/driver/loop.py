@@ -29,6 +29,7 @@ from mactrack.driver.cyclelog import CYCLE_FIELDS, CycleLog
 from mactrack.driver.kinematics import limit_wheel_speeds, wheel_speeds
 from mactrack.driver.messages import AckStatus, Info
 from mactrack.driver.odometry import PoseEstimate, PoseEstimator
+from mactrack.paths import ReferencePath
 from mactrack.driver.robot import CommandError, DuRobo, LinkStats, NoReplyError
 from mactrack.driver.shutdown import StopRequested, stop_signals_raise
 from mactrack.errors import ConfigError, LinkError, MactrackError
@@ -54,16 +55,11 @@ class Controller(Protocol):
         reference_now: NDArray[np.float64],
         reference_next: NDArray[np.float64],
         eta: float | None = None,
+        odometry: tuple[float, float] | None = None,
+        has_position: bool = True,
     ) -> tuple[float, float]:
-        """``(v [m/s], w [rad/s])`` for the measured ``pose`` ``[x, y, theta]``."""
-        ...
-
-
-class ReferencePath(Protocol):
-    """What the loop needs from a reference path (``mactrack.paths``)."""
-
-    def pose(self, t: Any) -> NDArray[np.float64]:
-        """Reference pose(s) ``[x_r, y_r, theta_r]`` at time(s) ``t`` [s]."""
+        """``(v [m/s], w [rad/s])`` for the measured ``pose`` ``[x, y, theta]``, with the
+        wheels' ``odometry`` over the last period and whether the pose came from a fix."""
         ...
 
 
