@@ -1,7 +1,7 @@
 //! Online skid estimation: an extended Kalman filter over
 //! `[x_H, y_H, theta, eta, eta_rate, eta_accel]` whose process model is the Taylor map
 //! (eq. 8-9) of the skid-augmented unicycle ([`SkidAugmentedUnicycle`]) under the command the
-//! robot applied, and whose measurement is the absolute pose.
+//! robot applied (or its measured odometry), and whose measurement is the absolute pose.
 //!
 //! The skid velocity is the lateral velocity of H (eq. 5). Wheel encoders measure the wheels'
 //! rotation and so cannot see it; a heading sensor cannot either. Only an absolute position
@@ -22,8 +22,7 @@ use nalgebra::{SMatrix, SVector};
 use crate::error::{check_finite, check_range, Error};
 use crate::model::SkidAugmentedUnicycle;
 use crate::output::wrap_angle;
-use crate::ring::{Dual, Ring};
-use crate::taylor::{check_period, taylor_map_of_order, TaylorMapFn};
+use crate::taylor::{check_period, MAX_ORDER};
 
 /// Number of filter states: the pose, the skid and its two derivatives.
 const STATES: usize = 6;
@@ -82,6 +81,13 @@ impl EstimatorSettings {
 
     fn validate(&self) -> Result<(), Error> {
         check_period(self.period)?;
+        if !(1..=MAX_ORDER).contains(&self.order) {
+            return Err(Error::OutOfRange {
+                name: "order",
+                value: self.order as f64,
+                expected: "an integer 1 <= order <= 20",
+            });
+        }
         let positive = |x: f64| x > 0.0;
         let non_negative = |x: f64| x >= 0.0;
         check_range("position_noise", self.position_noise, "position_noise > 0 [m]", positive)?;
@@ -123,7 +129,6 @@ pub struct SkidEstimate {
 #[derive(Clone, Debug)]
 pub struct SkidEstimator {
     settings: EstimatorSettings,
-    phi_dual: TaylorMapFn<SkidAugmentedUnicycle, Dual<STATES>, STATES, 2>,
     process_noise: Matrix6,
     state: Option<Vector6>,
     covariance: Matrix6,
@@ -158,7 +163,6 @@ impl SkidEstimator {
         q[(4, 4)] += qr * t;
         Ok(Self {
             settings,
-            phi_dual: taylor_map_of_order(settings.order)?,
             process_noise: q,
             state: None,
             covariance: Matrix6::zeros(),
@@ -263,19 +267,15 @@ impl SkidEstimator {
         Ok(())
     }
 
-    /// `z <- Phi(z, u)`, `P <- F P F^T + Q` with `F` the exact Jacobian of the Taylor map.
-    /// Without a position fix the skid's derivatives are zeroed, so the skid is held.
+    /// `z <- Phi(z, u)`, `P <- F P F^T + Q` with `F` the exact Jacobian of the Taylor map
+    /// ([`SkidAugmentedUnicycle::step_with_jacobian`]). Without a position fix the skid's
+    /// derivatives are zeroed, so the skid is held.
     fn predict(&mut self, z: &mut Vector6, u: &[f64; 2], with_position: bool) {
-        let zd: [Dual<STATES>; STATES] = core::array::from_fn(|i| Dual::variable(z[i], i));
-        let ud = u.map(Dual::constant);
-        let next = (self.phi_dual)(&SkidAugmentedUnicycle, &zd, &ud, Dual::zero(), self.settings.period);
-        let mut f = Matrix6::zeros();
-        for i in 0..STATES {
-            for j in 0..STATES {
-                f[(i, j)] = next[i].eps[j];
-            }
-        }
-        let mut predicted = Vector6::from_fn(|i, _| next[i].re);
+        let state: [f64; STATES] = core::array::from_fn(|i| z[i]);
+        let (next, jacobian) =
+            SkidAugmentedUnicycle.step_with_jacobian(&state, u, self.settings.period, self.settings.order);
+        let mut f = Matrix6::from_fn(|i, j| jacobian[i][j]);
+        let mut predicted = Vector6::from_fn(|i, _| next[i]);
         if !with_position {
             predicted[3] = z[3];
             predicted[4] = 0.0;

@@ -231,6 +231,77 @@ impl ControlAffineModel<6, 2> for SkidAugmentedUnicycle {
     }
 }
 
+impl SkidAugmentedUnicycle {
+    /// `Phi_T^M` of this model (the same truncated series as its
+    /// [`ControlAffineModel::taylor_coefficients`]) with its Jacobian with respect to the
+    /// state, in closed form: with `e = e^{i th}`, `P_n = (i w)^n / n!` and
+    /// `D_j = sum_{l=j+1..M} T^l / l P_{l-1-j}`, the position moves by
+    /// `Delta = e (a0 D0 + a1 D1 + a2 D2)` (`a0 = v - i eta`, `a1 = -i eta_rate`,
+    /// `a2 = -i eta_accel / 2`), so `dDelta/dth = i Delta`, `dDelta/deta = -i e D0`,
+    /// `dDelta/deta_rate = -i e D1`, `dDelta/deta_accel = -i e D2 / 2`. The skid's own rows are
+    /// its Taylor polynomial in `T`. This is what the estimator predicts with, every period.
+    pub fn step_with_jacobian(
+        &self,
+        z: &[f64; 6],
+        u: &[f64; 2],
+        period: f64,
+        order: usize,
+    ) -> ([f64; 6], [[f64; 6]; 6]) {
+        let (v, w) = (u[0], u[1]);
+        let (eta, rate, accel) = (z[3], z[4], z[5]);
+        // D_j as complex numbers (re, im)
+        let mut d = [(0.0, 0.0); 3];
+        let mut t_power = 1.0;
+        let mut p = [(0.0f64, 0.0f64); 3]; // P_{l-1}, P_{l-2}, P_{l-3} as l advances
+        let mut p_latest = (1.0, 0.0); // P_0
+        for l in 1..=order {
+            t_power *= period;
+            if l > 1 {
+                // P_{l-1} = P_{l-2} (i w) / (l - 1)
+                let k = w / (l - 1) as f64;
+                p_latest = (-p_latest.1 * k, p_latest.0 * k);
+            }
+            p = [p_latest, p[0], p[1]];
+            let weight = t_power / l as f64;
+            for (j, dj) in d.iter_mut().enumerate() {
+                if l > j {
+                    dj.0 += weight * p[j].0;
+                    dj.1 += weight * p[j].1;
+                }
+            }
+        }
+        let (s, c) = crate::trig::sin_cos(z[2]);
+        let times_e = |(re, im): (f64, f64)| (re * c - im * s, re * s + im * c);
+        let times_minus_i = |(re, im): (f64, f64)| (im, -re);
+        // a0 D0 + a1 D1 + a2 D2 with a0 = v - i eta, a1 = -i rate, a2 = -i accel / 2
+        let sum = (
+            v * d[0].0 + eta * d[0].1 + rate * d[1].1 + 0.5 * accel * d[2].1,
+            v * d[0].1 - eta * d[0].0 - rate * d[1].0 - 0.5 * accel * d[2].0,
+        );
+        let delta = times_e(sum);
+        let d_eta = times_e(times_minus_i(d[0]));
+        let d_rate = times_e(times_minus_i(d[1]));
+        let d_accel = times_e(times_minus_i((0.5 * d[2].0, 0.5 * d[2].1)));
+        let next_eta = eta + period * rate + if order >= 2 { 0.5 * period * period * accel } else { 0.0 };
+        let next = [z[0] + delta.0, z[1] + delta.1, z[2] + w * period, next_eta, rate + period * accel, accel];
+        let mut jacobian = [[0.0; 6]; 6];
+        for (i, row) in jacobian.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        // d Delta / d th = i Delta
+        jacobian[0][2] = -delta.1;
+        jacobian[1][2] = delta.0;
+        for (column, derivative) in [(3, d_eta), (4, d_rate), (5, d_accel)] {
+            jacobian[0][column] = derivative.0;
+            jacobian[1][column] = derivative.1;
+        }
+        jacobian[3][4] = period;
+        jacobian[3][5] = if order >= 2 { 0.5 * period * period } else { 0.0 };
+        jacobian[4][5] = period;
+        (next, jacobian)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

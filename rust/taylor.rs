@@ -316,6 +316,25 @@ mod tests {
     }
 
     #[test]
+    fn augmented_model_closed_form_jacobian_matches_automatic_differentiation() {
+        let x = [0.3, -1.2, 2.1, 0.05, -0.02, 0.01];
+        let xd: [Dual<6>; 6] = core::array::from_fn(|i| Dual::variable(x[i], i));
+        let u = [0.7, -0.4];
+        let ud = u.map(Dual::<6>::constant);
+        for order in 1..=10 {
+            let ad = taylor_map_of_order::<SkidAugmentedUnicycle, Dual<6>, 6, 2>(order).unwrap()(
+                &SkidAugmentedUnicycle, &xd, &ud, Dual::constant(0.0), 0.2);
+            let (next, jacobian) = SkidAugmentedUnicycle.step_with_jacobian(&x, &u, 0.2, order);
+            for i in 0..6 {
+                assert!((next[i] - ad[i].re).abs() < 1e-14, "order {order} state {i}");
+                for j in 0..6 {
+                    assert!((jacobian[i][j] - ad[i].eps[j]).abs() < 1e-13, "order {order} d{i}/d{j}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn dual_jacobian_matches_central_differences() {
         let (x, u, eta, t) = ([0.1, 0.2, 0.9], [0.5, -1.4], 0.03, 0.1);
         let map = taylor_map_of_order::<SkiddingUnicycle, Dual<2>, 3, 2>(4).unwrap();

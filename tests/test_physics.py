@@ -3,6 +3,7 @@ cases and the ``mactrack physics`` command."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -30,6 +31,7 @@ from mactrack.physics import (  # noqa: E402
     simulate_physics,
 )
 from mactrack.scenarios import scenario_config  # noqa: E402
+from mactrack.physics.plots import plot_skid  # noqa: E402
 from mactrack.tracking import MacTracking  # noqa: E402
 
 SHORT_FIG8 = {
@@ -242,6 +244,21 @@ def test_every_tracker_is_told_the_wheel_odometry() -> None:
     np.testing.assert_allclose(told[20:, 1], 0.4, rtol=0.06)
     yaw_rate = np.diff(result.state[:, 2]) / 0.1
     np.testing.assert_allclose(told[20:, 1], yaw_rate[20:-1], rtol=0.01)
+
+
+def test_skid_figure_keeps_the_estimate_legible_beside_a_slide() -> None:
+    config = config_from_dict(SHORT_FIG8).with_changes({"controller": {"skid": "estimate"}})
+    estimate = simulate_physics(config, 1.0, MacTracking.from_config(config))
+    slide = dataclasses.replace(estimate, label="slides", eta=estimate.eta * 1000.0,
+                                eta_used=np.zeros_like(estimate.eta_used))
+    fig = plot_skid([estimate, slide], "test")
+    whole, settled = fig.axes[:2]
+    after = estimate.t >= config.metrics.settle_time
+    largest_mm = 1e3 * max(np.max(np.abs(estimate.eta[after])),
+                           np.max(np.abs(estimate.eta_used[after[:-1]])))
+    assert settled.get_ylim()[1] == pytest.approx(1.2 * largest_mm)
+    assert whole.get_ylim()[1] > 500 * largest_mm  # the slide, drawn whole above
+    assert len(settled.get_lines()) == 3  # measured and assumed, and the slide's measured
 
 
 # --------------------------------------------------------------------------- the cases

@@ -57,7 +57,8 @@ class MacTracking:
         self.wants_eta = controller.skid == "known"
         sigma = controller.sigma
         times = np.arange(steps + sigma + 1) * controller.T
-        self._reference = np.ascontiguousarray(path.pose(times))
+        # one contiguous array per sample, made once: the step reads them in place
+        self._reference = list(np.ascontiguousarray(path.pose(times)))
         self._offset = sigma - 1
 
     @classmethod

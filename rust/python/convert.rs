@@ -1,6 +1,6 @@
 //! Arguments from Python: fixed-length float vectors from NumPy arrays or sequences.
 
-use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -26,13 +26,12 @@ pub fn vector<const N: usize>(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f
         }
         values
     } else {
-        if let Ok(shape) = obj.getattr("shape") {
-            if let Ok(shape) = shape.extract::<Vec<usize>>() {
-                if shape.len() != 1 {
-                    return Err(PyValueError::new_err(format!(
-                        "{name} has shape {shape:?}: expected ({N},)"
-                    )));
-                }
+        if let Ok(array) = obj.cast::<PyUntypedArray>() {
+            if array.ndim() != 1 {
+                return Err(PyValueError::new_err(format!(
+                    "{name} has shape {:?}: expected ({N},)",
+                    array.shape()
+                )));
             }
         }
         let list: Vec<f64> = obj.extract().map_err(|_| {

@@ -27,7 +27,9 @@ def plot_skid(results: Sequence[SimResult], title: str,
               axes: Sequence[Axes] | None = None) -> Figure:
     """The lateral skid velocity of each run (seed eq. 5, measured on the physics, solid) and
     the skid each controller assumed (``last_eta``, dashed; drawn for the controllers that
-    assumed any): the whole run above, the part after ``settle_time`` below, in mm/s."""
+    assumed any): the whole run above, the part after ``settle_time`` below, in mm/s. The
+    lower panel is scaled to the runs that assumed a skid, measured and assumed, so that the
+    estimate stays legible beside a run that slides."""
     if axes is None:
         fig, (ax_all, ax_settled) = plt.subplots(2, 1, figsize=(8.0, 6.0), layout="constrained")
     else:
@@ -35,6 +37,7 @@ def plot_skid(results: Sequence[SimResult], title: str,
         fig = ax_all.figure  # type: ignore[assignment]
     settle = results[0].config.metrics.settle_time
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    zoom_mm = 0.0
     for i, result in enumerate(results):
         color = colors[i % len(colors)]
         settled = result.t >= settle
@@ -47,13 +50,19 @@ def plot_skid(results: Sequence[SimResult], title: str,
             if assumes:
                 ax.plot(result.t[:-1][keep[:-1]], used_mm[keep[:-1]], color=color, lw=1.0,
                         ls="--", label=f"{result.label}: assumed")
+        if assumes and np.any(settled[:-1]):
+            zoom_mm = max(zoom_mm, float(np.max(np.abs(eta_mm[settled]))),
+                          float(np.max(np.abs(used_mm[settled[:-1]]))))
+    if zoom_mm > 0.0:
+        ax_settled.set_ylim(-1.2 * zoom_mm, 1.2 * zoom_mm)
     ax_all.axvline(settle, color="0.5", ls=":", lw=0.8)
     for ax in (ax_all, ax_settled):
         ax.set_ylabel("eta [mm/s]")
         ax.grid(True, alpha=0.3)
     ax_settled.set_xlabel("t [s]")
     ax_all.set_title(f"{title}: lateral skid velocity (positive to the right)")
-    ax_settled.set_title(f"after settle_time = {settle:g} s", fontsize="medium")
+    scale = ", scaled to the runs that assume a skid" if zoom_mm > 0.0 else ""
+    ax_settled.set_title(f"after settle_time = {settle:g} s{scale}", fontsize="medium")
     ax_all.legend(loc="best", fontsize="small")
     return fig
 
