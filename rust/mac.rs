@@ -317,12 +317,21 @@ impl MacLaw {
             phi_d2: self.phi_d2,
         };
         // warm start: the previous command extrapolated by its last change; should the solve
-        // not converge from there, the previous command itself, standing still, and half
-        // speed ahead
+        // not reach a root from there, the previous command itself, standing still, and half
+        // speed ahead with turn rates across the range (the map is periodic in w T)
         let extrapolated: [f64; 2] =
             core::array::from_fn(|i| 2.0 * self.previous[0][i] - self.previous[1][i]);
-        let starts =
-            [extrapolated, self.previous[0], [0.0, 0.0], [0.5 * s.bounds.v_max(), 0.0]];
+        let (half_v, w_max) = (0.5 * s.bounds.v_max(), s.bounds.w_max());
+        let starts = [
+            extrapolated,
+            self.previous[0],
+            [0.0, 0.0],
+            [half_v, 0.0],
+            [half_v, 0.5 * w_max],
+            [half_v, -0.5 * w_max],
+            [half_v, w_max],
+            [half_v, -w_max],
+        ];
         let placed;
         let bounds = if s.bounds.rate().is_some() {
             placed = s.bounds.around(&self.previous[0]);

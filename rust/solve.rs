@@ -117,11 +117,12 @@ impl<F: FnMut(&[f64; 2]) -> Linearization> Residual for F {
 
 /// Minimises `|r(u)|^2` over the admissible inputs.
 ///
-/// The local solve starts from `starts[0]` (the warm start). If it does not converge — a
-/// singular Jacobian there, or the iteration cap in a strongly nonlinear step — it is run again
-/// from each of the other starts, and the best answer is kept: a converged one first, then the
-/// lowest cost. Returns the input and the report; the input is always finite and admissible
-/// (`[0, 0]` if every residual was non-finite).
+/// The local solve starts from `starts[0]` (the warm start). A root (zero residual) is the
+/// global minimum and ends the search. Anything else — a singular Jacobian, the iteration cap
+/// in a strongly nonlinear step, or a local minimum with a residual left, which certifies
+/// nothing — sends the solve to each of the other starts, and the best answer is kept: a
+/// converged one first, then the lowest cost. Returns the input and the report; the input is
+/// always finite and admissible (`[0, 0]` if every residual was non-finite).
 pub fn solve_bounded_least_squares(
     mut residual: impl Residual,
     starts: &[[f64; 2]],
@@ -133,15 +134,12 @@ pub fn solve_bounded_least_squares(
     for start in starts {
         let (u, report) = solve_from(&mut residual, *start, bounds, settings);
         iterations += report.iterations;
-        if report.status == SolveStatus::Converged {
+        if report.status == SolveStatus::Converged && report.residual <= NEAR_ROOT_RESIDUAL {
             return (u, SolveReport { iterations, ..report });
         }
         let better = match &best {
             None => true,
-            Some((_, kept)) => {
-                report.status != SolveStatus::NonFinite
-                    && (kept.status == SolveStatus::NonFinite || report.residual < kept.residual)
-            }
+            Some((_, kept)) => rank(&report) < rank(kept),
         };
         if better {
             best = Some((u, report));
@@ -150,6 +148,15 @@ pub fn solve_bounded_least_squares(
     let no_start = SolveReport { status: SolveStatus::NonFinite, iterations: 0, residual: f64::INFINITY };
     let (u, report) = best.unwrap_or(([0.0, 0.0], no_start));
     (u, SolveReport { iterations, ..report })
+}
+
+/// Orders answers: finite before non-finite, converged before not, then by residual.
+fn rank(report: &SolveReport) -> (bool, bool, f64) {
+    (
+        report.status == SolveStatus::NonFinite,
+        report.status != SolveStatus::Converged,
+        report.residual,
+    )
 }
 
 /// The local solve from one start: damped Gauss-Newton, which is Newton's method at a root;
@@ -180,15 +187,15 @@ fn solve_from(
             return (u, report(SolveStatus::Converged, iteration - 1, &point));
         }
         let (hessian, gradient) = gauss_newton_model(&point, &u);
-        if is_singular(&hessian, settings.singular_tolerance) {
-            return (u, report(SolveStatus::Singular, iteration - 1, &point));
-        }
-        let mut target = minimize_on_polygon(&hessian, &gradient, bounds);
+        let singular = is_singular(&hessian, settings.singular_tolerance);
+        let mut target = if singular { u } else { minimize_on_polygon(&hessian, &gradient, bounds) };
         let mut step = [target[0] - u[0], target[1] - u[1]];
         // the residual left at the model's best: none for a root, some for least squares
-        let remaining = (point.cost() - predicted_reduction(&point, &step, 1.0, &[[0.0; 2]; 2]))
-            .max(0.0)
-            .sqrt();
+        let remaining = if singular {
+            cost.sqrt()
+        } else {
+            (cost - predicted_reduction(&point, &step, 1.0, &[[0.0; 2]; 2])).max(0.0).sqrt()
+        };
         let mut curvature = [[0.0; 2]; 2];
         if remaining > NEAR_ROOT_RESIDUAL {
             let second = residual.curvature(&u);
@@ -202,6 +209,9 @@ fn solve_from(
                 step = [target[0] - u[0], target[1] - u[1]];
                 curvature = second;
             }
+        }
+        if singular && curvature == [[0.0; 2]; 2] {
+            return (u, report(SolveStatus::Singular, iteration - 1, &point));
         }
         let newton = remaining <= NEAR_ROOT_RESIDUAL || curvature != [[0.0; 2]; 2];
         let step_norm = (step[0] * step[0] + step[1] * step[1]).sqrt();
