@@ -43,7 +43,8 @@ def time_steps(controller: MacController, poses, reference, eta, repeats: int) -
         controller.reset()
         started = time.perf_counter_ns()
         for k in range(steps):
-            controller.step(poses[k], reference[k], reference[k + 1], float(eta[k]) if told else None)
+            told_eta = float(eta[k]) if told else None
+            controller.step(poses[k], reference[k], reference[k + 1], told_eta)
         per_call.append((time.perf_counter_ns() - started) / steps / 1000.0)
     return statistics.median(per_call)
 

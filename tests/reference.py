@@ -24,9 +24,9 @@ Points the contract leaves open, and the reading taken here:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Callable
+from functools import cache
 
 import numpy as np
 import sympy
@@ -73,7 +73,7 @@ _ETA = sympy.Symbol("eta", real=True)
 _T = sympy.Symbol("T", positive=True)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _a_symbolic(term: int) -> sympy.Matrix:
     """A^[l] of eq. 9, l = ``term``, by the literal recursion with F the whole right-hand side of
     eq. 6 (eta held): A^[1] = F(x, u), A^[l+1] = (dA^[l]/dx) F."""
@@ -83,7 +83,7 @@ def _a_symbolic(term: int) -> sympy.Matrix:
     return _a_symbolic(term - 1).jacobian(_X) * F
 
 
-@lru_cache(maxsize=None)
+@cache
 def _phi_numeric(order: int) -> Callable:
     """Phi_T^M of eq. 8 and its Jacobian with respect to U, lambdified once per order M."""
     phi_m = sympy.Matrix(_X) + sum(
@@ -352,7 +352,7 @@ def _best_of_starts(problem: Problem, local: Callable, wheel_limit: bool) -> Sol
     tie = 1e-9 * costs[best] + 1e-20
     unique = all(
         cost > costs[best] + tie or np.max(np.abs(u - candidates[best]) / scale) < 1e-7
-        for u, cost in zip(candidates, costs)
+        for u, cost in zip(candidates, costs, strict=True)
     )
     return Solution(candidates[best], costs[best], unique, wheel_limit)
 

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Callable
 
 import numpy as np
 from hypothesis import strategies as st
-
 from reference import Array, MacConfig, output_map, zoh_exact
 
 

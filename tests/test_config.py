@@ -116,7 +116,9 @@ def test_skid_terms_are_checked_per_kind(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"skid\.terms\[0\] \(kind = 'sine'\) needs amplitude"):
         config_from_toml('[skid]\nterms = [{ kind = "sine", omega = 1.0 }]\n')
     with pytest.raises(ConfigError, match=r"values has 2 entries: expected len\(times\) \+ 1 = 3"):
-        config_from_toml('[skid]\nterms = [{ kind = "steps", times = [1.0, 2.0], values = [0.0, 0.1] }]\n')
+        config_from_toml(
+            '[skid]\nterms = [{ kind = "steps", times = [1.0, 2.0], values = [0.0, 0.1] }]\n'
+        )
     with pytest.raises(ConfigError, match=r"skid\.terms\[0\]\.file = 'missing\.csv': no such file"):
         config_from_toml('[skid]\nterms = [{ kind = "csv", file = "missing.csv" }]\n',
                          base_dir=tmp_path)

@@ -30,8 +30,8 @@ from mactrack.physics import (  # noqa: E402
     robot_mjcf,
     simulate_physics,
 )
-from mactrack.scenarios import scenario_config  # noqa: E402
 from mactrack.physics.plots import plot_skid  # noqa: E402
+from mactrack.scenarios import scenario_config  # noqa: E402
 from mactrack.tracking import MacTracking  # noqa: E402
 
 SHORT_FIG8 = {

@@ -5,9 +5,10 @@ from __future__ import annotations
 import math
 import re
 
-import mactrack
 import numpy as np
 import pytest
+
+import mactrack
 
 GOOD_STATE = np.array([0.1, -0.2, 0.3])
 GOOD_CONTROL = np.array([0.4, 0.5])

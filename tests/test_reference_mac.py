@@ -5,12 +5,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import mactrack
 import numpy as np
+import reference as ref
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-
-import reference as ref
 from strategies import (
     Track,
     closed_loop,
@@ -20,6 +18,8 @@ from strategies import (
     reals,
     tracks,
 )
+
+import mactrack
 
 STATUSES = {"converged", "iteration_cap", "singular", "non_finite"}
 STEPS = 4

@@ -6,11 +6,10 @@ import math
 
 import numpy as np
 import pytest
+import reference as ref
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
-
-import reference as ref
 from strategies import (
     closed_loop,
     controls,

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import math
 
-import mactrack
 import numpy as np
+import reference as ref
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-import reference as ref
 from strategies import controls, etas, periods, states
+
+import mactrack
 
 CI = settings(max_examples=300, deadline=None)
 

@@ -51,7 +51,10 @@ def test_fig8_delay_is_tracked_when_the_controller_knows_the_delay() -> None:
 )
 @pytest.mark.parametrize(
     "path",
-    [{"kind": "circle", "size": 1.5, "period": 30.0}, {"kind": "figure8", "size": 2.5, "period": 35.0}],
+    [
+        {"kind": "circle", "size": 1.5, "period": 30.0},
+        {"kind": "figure8", "size": 2.5, "period": 35.0},
+    ],
 )
 def test_estimated_skid_holds_unseen_profiles_and_paths(skid, path) -> None:
     config = scenario_config("fig8-skid").with_changes(

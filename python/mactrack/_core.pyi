@@ -1,10 +1,19 @@
 """Type stubs of the Rust extension module ``mactrack._core``."""
 
-from typing import final
+from typing import Self, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+__all__ = [
+    "MAX_ORDER",
+    "MacController",
+    "SolveReport",
+    "__version__",
+    "exact_step",
+    "plant_step",
+    "taylor_step",
+]
 __version__: str
 MAX_ORDER: int
 
@@ -37,8 +46,8 @@ class SolveReport:
 class MacController:
     """The MAC path-tracking controller (seed §4) for the skidding unicycle of eq. 6."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         *,
         T: float = 0.1,
         order: int = 3,
@@ -69,7 +78,7 @@ class MacController:
         position_process_noise: float = 0.0001,
         heading_process_noise: float = 0.0001,
         rho: float = 0.2,
-    ) -> None: ...
+    ) -> Self: ...
     def step(
         self,
         pose: ArrayLike,

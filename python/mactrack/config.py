@@ -439,8 +439,10 @@ def _skid_term(index: int, raw: Any, base_dir: Path | None) -> SkidTerm:
         raise ConfigError(f"{where} (kind = {kind!r}) needs {missing[0]}")
     values = {k: raw.get(k, default) for k, default in keys.items()}
     if kind in ("constant", "sine"):
-        numbers = {k: _number(f"{where}.{k}", v, "a finite number") for k, v in values.items()}
-        return SkidTerm(kind=kind, **numbers)
+        n = {k: _number(f"{where}.{k}", v, "a finite number") for k, v in values.items()}
+        if kind == "constant":
+            return SkidTerm(kind=kind, value=n["value"])
+        return SkidTerm(kind=kind, amplitude=n["amplitude"], omega=n["omega"], phase=n["phase"])
     if kind == "steps":
         times = _number_list(f"{where}.times", values["times"])
         levels = _number_list(f"{where}.values", values["values"])

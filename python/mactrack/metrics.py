@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 #: The metrics of one run: the keys of :data:`METRIC_KEYS`.
@@ -25,9 +25,9 @@ METRIC_KEYS = (
 )
 
 
-def wrap_angle(angle: FloatArray) -> FloatArray:
+def wrap_angle(angle: ArrayLike) -> FloatArray:
     """Angles wrapped to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(angle), 2 * np.pi)
+    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
 
 
 def tracking_errors(state: FloatArray, reference: FloatArray) -> dict[str, FloatArray]:

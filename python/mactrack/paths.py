@@ -3,7 +3,8 @@
 Each path gives its position and derivatives at any times ``t`` [s]; :meth:`ReferencePath.pose`
 and :meth:`ReferencePath.speeds` derive the reference pose ``[x_r, y_r, theta_r]`` and the
 reference speeds ``[v_r, w_r]`` from them (SCENARIOS.md):
-``theta_r = atan2(ydot_r, xdot_r)``, ``v_r = |pdot_r|``, ``w_r = (xdot yddot - ydot xddot) / v_r^2``.
+``theta_r = atan2(ydot_r, xdot_r)``, ``v_r = |pdot_r|``,
+``w_r = (xdot yddot - ydot xddot) / v_r^2``.
 """
 
 from __future__ import annotations

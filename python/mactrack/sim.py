@@ -60,7 +60,7 @@ def simulate(config: Config, tracker: Tracker | None = None, label: str | None =
     tracker = tracker if tracker is not None else MacTracking.from_config(config)
     tracker.reset()
     steps, period = config.steps, config.controller.T
-    t = np.arange(steps + 1) * period
+    t = np.arange(steps + 1, dtype=float) * period
     path = path_from_config(config)
     reference = path.pose(t)
     skid = skid_from_config(config)

@@ -16,11 +16,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from pty_support import mactrack_cli, wait_for
 
 from mactrack.driver.messages import SetWheels, Stop
 from mactrack.driver.robot import DuRobo
 from mactrack.emulator import EmulatorSpec, FaultSpec, PtyServer
-from pty_support import mactrack_cli, wait_for
 
 Emulator = Callable[..., PtyServer]
 

@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 
 import pytest
+from pty_support import RawLink, wait_for
 
 from mactrack.driver.codec import DuRoboCodec, encode_frame
 from mactrack.driver.messages import (
@@ -25,7 +26,6 @@ from mactrack.driver.odometry import WheelOdometry
 from mactrack.driver.robot import CommandError, DuRobo
 from mactrack.emulator import EmulatorSpec, FaultSpec, PtyServer, RobotSpec, SensorSpec
 from mactrack.errors import LinkError
-from pty_support import RawLink, wait_for
 
 CODEC = DuRoboCodec()
 Emulator = Callable[..., PtyServer]

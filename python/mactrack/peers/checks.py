@@ -7,11 +7,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+from numpy.typing import NDArray
+
 from mactrack.errors import ConfigError
 from mactrack.peers.prediction import Pose
 
 
-def checked_pose(pose: Sequence[float]) -> Pose:
+def checked_pose(pose: Sequence[float] | NDArray[np.float64]) -> Pose:
     """``pose`` as three finite floats ``(x [m], y [m], theta [rad])``."""
     if len(pose) != 3:
         raise ConfigError(f"pose has {len(pose)} entries: expected 3 [x, y, theta]")

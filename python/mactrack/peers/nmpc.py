@@ -119,13 +119,13 @@ class NmpcProblem:
             for i in range(horizon):
                 v, w = controls[0, i], controls[1, i]
                 constraints += [v + half * w, v - half * w]
-        nlp = {
+        nlp: dict[str, Any] = {
             "x": ca.vec(controls),
             "p": ca.vertcat(start, eta, ca.vec(poses), ca.vec(speeds)),
             "f": _COST_SCALE * cost,
             "g": ca.vertcat(*constraints),
         }
-        options = {
+        options: dict[str, Any] = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
