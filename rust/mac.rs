@@ -361,12 +361,6 @@ impl MacLaw {
         self.previous = [control, self.previous[0]];
         Ok(MacStep { control, applied, report })
     }
-
-    /// The commands sent but not yet applied, oldest first (`d` of them).
-    pub fn queued_commands(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
-        let d = self.queue.len();
-        (0..d).map(move |j| self.queue[(self.head + j) % d])
-    }
 }
 
 /// The residual of eq. 22 at one step: `W (h(Phi(xbar, u)) - zeta)`, heading wrapped for the

@@ -258,7 +258,8 @@ def test_skid_figure_keeps_the_estimate_legible_beside_a_slide() -> None:
                            np.max(np.abs(estimate.eta_used[after[:-1]])))
     assert settled.get_ylim()[1] == pytest.approx(1.2 * largest_mm)
     assert whole.get_ylim()[1] > 500 * largest_mm  # the slide, drawn whole above
-    assert len(settled.get_lines()) == 3  # measured and assumed, and the slide's measured
+    assert len(settled.get_lines()) == 2  # measured and assumed; the slide is off this scale
+    assert "left out" in settled.get_title()
 
 
 # --------------------------------------------------------------------------- the cases

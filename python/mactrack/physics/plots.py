@@ -29,7 +29,8 @@ def plot_skid(results: Sequence[SimResult], title: str,
     the skid each controller assumed (``last_eta``, dashed; drawn for the controllers that
     assumed any): the whole run above, the part after ``settle_time`` below, in mm/s. The
     lower panel is scaled to the runs that assumed a skid, measured and assumed, so that the
-    estimate stays legible beside a run that slides."""
+    estimate stays legible beside a run that slides; runs beyond that scale are left out of
+    it."""
     if axes is None:
         fig, (ax_all, ax_settled) = plt.subplots(2, 1, figsize=(8.0, 6.0), layout="constrained")
     else:
@@ -38,21 +39,27 @@ def plot_skid(results: Sequence[SimResult], title: str,
     settle = results[0].config.metrics.settle_time
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     zoom_mm = 0.0
+    for result in results:
+        settled = result.t >= settle
+        if np.any(result.eta_used != 0.0) and np.any(settled[:-1]):
+            zoom_mm = max(zoom_mm, float(np.max(np.abs(result.eta[settled]))) * 1e3,
+                          float(np.max(np.abs(result.eta_used[settled[:-1]]))) * 1e3)
+    omitted = False
     for i, result in enumerate(results):
         color = colors[i % len(colors)]
         settled = result.t >= settle
         eta_mm = result.eta * 1e3
         used_mm = result.eta_used * 1e3
         assumes = bool(np.any(result.eta_used != 0.0))
-        for ax, keep in ((ax_all, np.ones_like(settled)), (ax_settled, settled)):
+        fits = zoom_mm == 0.0 or float(np.max(np.abs(eta_mm[settled]))) <= 1.2 * zoom_mm
+        omitted |= not fits
+        panels = [(ax_all, np.ones_like(settled))] + ([(ax_settled, settled)] if fits else [])
+        for ax, keep in panels:
             ax.plot(result.t[keep], eta_mm[keep], color=color, lw=1.0,
                     label=f"{result.label}: measured")
             if assumes:
                 ax.plot(result.t[:-1][keep[:-1]], used_mm[keep[:-1]], color=color, lw=1.0,
                         ls="--", label=f"{result.label}: assumed")
-        if assumes and np.any(settled[:-1]):
-            zoom_mm = max(zoom_mm, float(np.max(np.abs(eta_mm[settled]))),
-                          float(np.max(np.abs(used_mm[settled[:-1]]))))
     if zoom_mm > 0.0:
         ax_settled.set_ylim(-1.2 * zoom_mm, 1.2 * zoom_mm)
     ax_all.axvline(settle, color="0.5", ls=":", lw=0.8)
@@ -62,6 +69,7 @@ def plot_skid(results: Sequence[SimResult], title: str,
     ax_settled.set_xlabel("t [s]")
     ax_all.set_title(f"{title}: lateral skid velocity (positive to the right)")
     scale = ", scaled to the runs that assume a skid" if zoom_mm > 0.0 else ""
+    scale += " (runs beyond the scale left out)" if omitted else ""
     ax_settled.set_title(f"after settle_time = {settle:g} s{scale}", fontsize="medium")
     ax_all.legend(loc="best", fontsize="small")
     return fig
