@@ -233,7 +233,7 @@ class Config:
     def to_dict(self) -> dict[str, Any]:
         """The configuration as TOML-shaped data (paths as strings, tuples as lists)."""
         data: dict[str, Any] = {}
-        for section in _SECTIONS:
+        for section in SECTIONS:
             value = getattr(self, section)
             if value is None:
                 continue
@@ -251,7 +251,8 @@ class Config:
         return data
 
 
-_SECTIONS: dict[str, type] = {
+#: The sections of a configuration and their dataclasses.
+SECTIONS: dict[str, type] = {
     "robot": RobotConfig,
     "controller": ControllerConfig,
     "estimator": EstimatorConfig,
@@ -309,13 +310,13 @@ def config_from_dict(
     """Validates TOML-shaped data (``{section: {key: value}}``) into a :class:`Config`."""
     if not isinstance(data, Mapping):
         raise ConfigError(f"a configuration is a table of sections, got {type(data).__name__}")
-    unknown = sorted(set(data) - set(_SECTIONS))
+    unknown = sorted(set(data) - set(SECTIONS))
     if unknown:
         raise ConfigError(
-            f"unknown section [{unknown[0]}]: expected one of {', '.join(_SECTIONS)}"
+            f"unknown section [{unknown[0]}]: expected one of {', '.join(SECTIONS)}"
         )
     sections: dict[str, Any] = {}
-    for name, cls in _SECTIONS.items():
+    for name, cls in SECTIONS.items():
         raw = data.get(name)
         if raw is None:
             continue
