@@ -68,3 +68,11 @@ def test_sweep_writes_runs_and_a_figure(tmp_path: Path) -> None:
     assert sorted({r["value"] for r in rows}) == [0, 1, 2, 3, 4, 5]
     assert_real_png(tmp_path / "out" / "sweep-delay.png")
     assert "[" in done.stderr and "/12" in done.stderr  # the progress bar
+
+
+def test_unwritable_output_directory_is_a_one_line_error(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    done = _mactrack("reproduce", "--out", str(blocker / "out"), cwd=tmp_path)
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "out" in done.stderr

@@ -29,20 +29,14 @@ COMMAND_MODULES = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand whose module is present."""
+    """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
         prog="mactrack",
         description="MAC path tracking for skidding differential-drive robots.",
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module_name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as missing:
-            if missing.name != module_name:
-                raise
-            continue
-        module.register(subparsers)
+        importlib.import_module(module_name).register(subparsers)
     return parser
 
 
@@ -55,6 +49,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MactrackError as error:
         print(f"mactrack {args.command}: error: {error}", file=sys.stderr)
         return error.exit_code
+    except OSError as error:
+        where = f": {error.filename}" if error.filename else ""
+        print(f"mactrack {args.command}: error: {error.strerror or error}{where}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"mactrack {args.command}: interrupted", file=sys.stderr)
         return 130
