@@ -67,7 +67,7 @@ def simulate(config: Config, tracker: Tracker | None = None, label: str | None =
     eta = skid.eta(t)
     start = np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)])
     plant = Plant(config, skid, start)
-    noise = _sensor_noise(config, steps + 1)
+    noise = sensor_noise(config, steps + 1)
 
     state = np.empty((steps + 1, 3))
     measured = np.empty((steps + 1, 3))
@@ -120,8 +120,9 @@ def simulate(config: Config, tracker: Tracker | None = None, label: str | None =
     return result
 
 
-def _sensor_noise(config: Config, samples: int) -> FloatArray:
-    """The measurement noise added to the true pose at each sample (zeros without sensors)."""
+def sensor_noise(config: Config, samples: int) -> FloatArray:
+    """The measurement noise of ``[sensors]`` added to the true pose ``[x, y, theta]`` at each
+    sample (zeros without sensors); every simulator draws it here, so all see one sequence."""
     sensors = config.sensors
     if sensors is None:
         return np.zeros((samples, 3))

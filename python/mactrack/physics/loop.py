@@ -21,9 +21,8 @@ from mactrack.metrics import compute_metrics
 from mactrack.paths import path_from_config
 from mactrack.physics.build import RobotBuild
 from mactrack.physics.plant import MujocoPlant
-from mactrack.physics.skid import FloatArray
 from mactrack.plant import limit_command
-from mactrack.sim import SimResult
+from mactrack.sim import SimResult, sensor_noise
 from mactrack.tracking import MacTracking, Tracker
 
 
@@ -110,15 +109,3 @@ def simulate_physics(
     )
     result.wall_time_s = time.perf_counter() - started
     return result
-
-
-def sensor_noise(config: Config, samples: int) -> FloatArray:
-    """The noise of ``[sensors]`` on ``[x, y, theta]`` at each sample (zeros without it),
-    drawn as :func:`mactrack.sim.simulate` draws it, so both see the same sequence."""
-    sensors = config.sensors
-    if sensors is None:
-        return np.zeros((samples, 3))
-    rng = np.random.default_rng(sensors.seed)
-    scale = np.array([sensors.position_noise, sensors.position_noise,
-                      math.radians(sensors.heading_noise_deg)])
-    return rng.standard_normal((samples, 3)) * scale
