@@ -105,19 +105,26 @@ def simulate(config: Config, tracker: Tracker | None = None, label: str | None =
         status=status.astype(str),
         step_time_us=step_time_ns / 1000.0,
     )
+    result.metrics = run_metrics(result)
+    result.wall_time_s = time.perf_counter() - started
+    return result
+
+
+def run_metrics(result: SimResult) -> Metrics:
+    """The metrics of SCENARIOS.md for a run's time series, with its configuration's limits."""
+    config = result.config
     robot = config.robot
     wheel = (
         (robot.wheel_radius, robot.axle_length, robot.wheel_speed_max)
         if robot.wheel_speed_max is not None
         else None
     )
-    result.metrics = compute_metrics(
-        t, state, reference, control, result.status, result.step_time_us,
-        period=period, settle_time=config.metrics.settle_time,
-        v_max=robot.v_max, w_max=robot.w_max, wheel_limit=wheel,
+    return compute_metrics(
+        result.t, result.state, result.reference, result.control, result.status,
+        result.step_time_us, period=config.controller.T,
+        settle_time=config.metrics.settle_time, v_max=robot.v_max, w_max=robot.w_max,
+        wheel_limit=wheel,
     )
-    result.wall_time_s = time.perf_counter() - started
-    return result
 
 
 def sensor_noise(config: Config, samples: int) -> FloatArray:

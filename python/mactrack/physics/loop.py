@@ -17,12 +17,11 @@ import time
 import numpy as np
 
 from mactrack.config import Config
-from mactrack.metrics import compute_metrics
 from mactrack.paths import path_from_config
 from mactrack.physics.build import RobotBuild
 from mactrack.physics.plant import MujocoPlant
 from mactrack.plant import limit_command
-from mactrack.sim import SimResult, sensor_noise
+from mactrack.sim import SimResult, run_metrics, sensor_noise
 from mactrack.tracking import MacTracking, Tracker
 
 
@@ -96,16 +95,6 @@ def simulate_physics(
         status=status.astype(str),
         step_time_us=step_time_ns / 1000.0,
     )
-    robot = config.robot
-    wheel = (
-        (robot.wheel_radius, robot.axle_length, robot.wheel_speed_max)
-        if robot.wheel_speed_max is not None
-        else None
-    )
-    result.metrics = compute_metrics(
-        t, state, reference, control, result.status, result.step_time_us,
-        period=period, settle_time=config.metrics.settle_time,
-        v_max=robot.v_max, w_max=robot.w_max, wheel_limit=wheel,
-    )
+    result.metrics = run_metrics(result)
     result.wall_time_s = time.perf_counter() - started
     return result
