@@ -181,6 +181,7 @@ fn solve_from(
         return ([0.0, 0.0], report(SolveStatus::NonFinite, 0, &point));
     }
     let mut previous_step_norm = None;
+    let mut previous_step: Option<[f64; 2]> = None;
     for iteration in 1..=settings.max_iterations {
         let cost = point.cost();
         if cost.sqrt() <= settings.residual_tolerance {
@@ -220,8 +221,18 @@ fn solve_from(
             return (target, report(SolveStatus::Converged, iteration, &point));
         }
         previous_step_norm = Some(step_norm);
+        // a step that turns back on the last one overshoots (Gauss-Newton with a large residual
+        // can cycle between two points): go to where the reversal puts the answer
+        if let Some(last) = previous_step {
+            let last_norm = (last[0] * last[0] + last[1] * last[1]).sqrt();
+            if step[0] * last[0] + step[1] * last[1] < -0.5 * step_norm * last_norm {
+                let shrink = last_norm / (last_norm + step_norm);
+                step = [shrink * step[0], shrink * step[1]];
+            }
+        }
         match line_search(residual, &u, &step, &point, &curvature) {
             Some((accepted, next)) => {
+                previous_step = Some([accepted[0] - u[0], accepted[1] - u[1]]);
                 u = accepted;
                 point = next;
             }

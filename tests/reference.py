@@ -305,9 +305,31 @@ def _stationary_point(problem: Problem, u: Array, rows: Array, bounds: Array) ->
     shift = 1.0 + np.abs(start)
     fit = root(lambda q: reduced_gradient(q - shift), start + shift, method="hybr",
                options={"xtol": 1e-15})
-    z = fit.x - shift
+    z = _newton_refine(reduced_gradient, fit.x - shift)
     improved = np.linalg.norm(reduced_gradient(z)) <= np.linalg.norm(reduced_gradient(start))
     return base + free @ z if improved else None
+
+
+def _newton_refine(gradient: Callable[[Array], Array], z: Array, steps: int = 4) -> Array:
+    """A few Newton steps on ``gradient(z) = 0`` with its Jacobian by central differences of the
+    exact gradient, kept only while they lower the gradient: hybr stops early where the cost is
+    flat (small curvature), the gradient still resolves the answer to rounding."""
+    best, best_norm = z, np.linalg.norm(gradient(z))
+    for _ in range(steps):
+        h = 1e-7 * (1.0 + np.abs(best))
+        jacobian = np.column_stack([
+            (gradient(best + h[i] * e) - gradient(best - h[i] * e)) / (2 * h[i])
+            for i, e in enumerate(np.eye(len(best)))
+        ])
+        try:
+            candidate = best - np.linalg.solve(jacobian, gradient(best))
+        except np.linalg.LinAlgError:
+            break
+        norm = np.linalg.norm(gradient(candidate))
+        if not norm < best_norm:
+            break
+        best, best_norm = candidate, norm
+    return best
 
 
 def _polish(problem: Problem, u: Array, wheel_limit: bool) -> Array:
@@ -329,8 +351,11 @@ def _polish(problem: Problem, u: Array, wheel_limit: bool) -> Array:
             continue
         if np.any(rows @ p > bounds * (1 + 1e-14)):
             continue
-        multipliers = np.linalg.lstsq(rows[active].T, -problem.gradient(p), rcond=None)[0]
-        if np.all(multipliers >= -1e-12):
+        gradient = problem.gradient(p)
+        multipliers = np.linalg.lstsq(rows[active].T, -gradient, rcond=None)[0]
+        unbalanced = np.max(np.abs(gradient + rows[active].T @ multipliers))
+        stationary = unbalanced <= 1e-9 * max(1.0, np.max(np.abs(gradient)))
+        if stationary and np.all(multipliers >= -1e-12):
             return p
     return u
 

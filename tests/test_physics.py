@@ -48,7 +48,7 @@ def drive(friction: float, v: float, w: float, seconds: float,
     plant.place(np.zeros(3))
     eta, poses = [], [plant.pose()]
     for _ in range(int(round(seconds / 0.1))):
-        plant.apply((v, w))
+        plant.apply(0, (v, w))
         eta.append(plant.skid_velocity())
         poses.append(plant.pose())
     return np.array(eta), np.array(poses)

@@ -28,7 +28,7 @@ class Scripted:
     def reset(self) -> None:
         self.seen = []
 
-    def command(self, k, pose, eta):
+    def command(self, k, pose, eta, odometry=None):
         self.seen.append(np.array(pose))
         return tuple(self.commands[k])
 

@@ -37,6 +37,7 @@ class Plant:
         self.period = config.controller.T
         self.substeps = config.plant.substeps
         self.state = np.array(start, dtype=float)
+        self._eta = skid.eta(np.arange(config.steps + 1) * self.period)
         self._queue: deque[tuple[float, float]] = deque(
             [(0.0, 0.0)] * config.plant.delay_steps
         )
@@ -44,6 +45,19 @@ class Plant:
         stages = np.arange(2 * self.substeps + 1) * self.period / (2 * self.substeps)
         starts = np.arange(config.steps) * self.period
         self._eta_samples = np.ascontiguousarray(skid.eta(starts[:, None] + stages[None, :]))
+
+    def pose(self) -> FloatArray:
+        """The true pose ``[x, y, theta]`` now."""
+        return self.state.copy()
+
+    def skid(self, k: int) -> float:
+        """``eta`` of the profile at sample ``k`` [m/s]."""
+        return float(self._eta[k])
+
+    def odometry(self) -> None:
+        """The kinematic robot has no wheel encoders of its own: a controller assumes the
+        command it sent was run."""
+        return None
 
     def apply(self, k: int, command: tuple[float, float]) -> tuple[float, float]:
         """Receives the command of sample ``k``, runs the period ``[kT, (k+1)T)`` with the

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -53,24 +54,51 @@ class SimResult:
     wall_time_s: float = 0.0
 
 
+class SimulatedRobot(Protocol):
+    """The robot a closed loop runs on: the kinematic plant of eq. 6, or a physics engine."""
+
+    def pose(self) -> FloatArray:
+        """The true pose ``[x, y, theta]`` of H now."""
+
+    def skid(self, k: int) -> float:
+        """The skid velocity ``eta`` at sample ``k`` (seed eq. 5) [m/s]."""
+
+    def apply(self, k: int, command: tuple[float, float]) -> tuple[float, float]:
+        """Runs the period from sample ``k`` with the command due; returns that command."""
+
+    def odometry(self) -> tuple[float, float] | None:
+        """The ``(v, w)`` the wheel encoders measured over the last period, if the robot has
+        encoders of its own."""
+
+
 def simulate(config: Config, tracker: Tracker | None = None, label: str | None = None) -> SimResult:
     """Runs the scenario of ``config`` with ``tracker`` (default: the MAC controller of the
-    configuration) and returns the time series and the metrics."""
+    configuration) on the plant of SCENARIOS.md, and returns the time series and metrics."""
     started = time.perf_counter()
+    skid = skid_from_config(config)
+    start = np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)])
+    return run_closed_loop(config, Plant(config, skid, start), tracker, label, started)
+
+
+def run_closed_loop(
+    config: Config,
+    robot: SimulatedRobot,
+    tracker: Tracker | None = None,
+    label: str | None = None,
+    started: float | None = None,
+) -> SimResult:
+    """The closed loop of the module docs on ``robot``: measure, command (timed), apply; then
+    the metrics. ``started`` is when the run's set-up began (for its wall time)."""
+    started = time.perf_counter() if started is None else started
     tracker = tracker if tracker is not None else MacTracking.from_config(config)
     tracker.reset()
     steps, period = config.steps, config.controller.T
     t = np.arange(steps + 1, dtype=float) * period
-    path = path_from_config(config)
-    reference = path.pose(t)
-    skid = skid_from_config(config)
-    eta = skid.eta(t)
-    start = np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)])
-    plant = Plant(config, skid, start)
+    reference = path_from_config(config).pose(t)
     noise = sensor_noise(config, steps + 1)
 
     state = np.empty((steps + 1, 3))
-    measured = np.empty((steps + 1, 3))
+    eta = np.empty(steps + 1)
     control = np.empty((steps, 2))
     applied = np.empty((steps, 2))
     eta_used = np.empty(steps)
@@ -78,25 +106,26 @@ def simulate(config: Config, tracker: Tracker | None = None, label: str | None =
     step_time_ns = np.empty(steps)
     clock = time.perf_counter_ns
     for k in range(steps):
-        state[k] = plant.state
-        measured[k] = plant.state + noise[k]
+        state[k] = robot.pose()
+        eta[k] = robot.skid(k)
         told = float(eta[k]) if tracker.wants_eta else None
+        odometry = robot.odometry() if k > 0 else None
         before = clock()
-        command = tracker.command(k, measured[k], told)
+        command = tracker.command(k, state[k] + noise[k], told, odometry)
         step_time_ns[k] = clock() - before
         control[k] = command
         status[k] = tracker.last_status
         eta_used[k] = tracker.last_eta
-        applied[k] = plant.apply(k, command)
-    state[steps] = plant.state
-    measured[steps] = plant.state + noise[steps]
+        applied[k] = robot.apply(k, command)
+    state[steps] = robot.pose()
+    eta[steps] = robot.skid(steps)
 
     result = SimResult(
         label=label or tracker.label,
         config=config,
         t=t,
         state=state,
-        measured=measured,
+        measured=state + noise,
         reference=reference,
         eta=eta,
         control=control,

@@ -21,8 +21,8 @@ from mactrack.paths import path_from_config
 from mactrack.physics.build import RobotBuild
 from mactrack.physics.plant import MujocoPlant
 from mactrack.plant import limit_command
-from mactrack.sim import SimResult, run_metrics, sensor_noise
-from mactrack.tracking import MacTracking, Tracker
+from mactrack.sim import SimResult, run_closed_loop
+from mactrack.tracking import Tracker
 
 
 def simulate_physics(
@@ -42,59 +42,9 @@ def simulate_physics(
     the last period, what wheel encoders measure.
     """
     started = time.perf_counter()
-    tracker = tracker if tracker is not None else MacTracking.from_config(config)
-    tracker.reset()
-    steps, period = config.steps, config.controller.T
-    t = np.arange(steps + 1, dtype=float) * period
-    path = path_from_config(config)
-    reference = path.pose(t)
     plant = MujocoPlant(config, friction, build)
-    v_r, w_r = path.speeds(np.zeros(1))[0]
+    v_r, w_r = path_from_config(config).speeds(np.zeros(1))[0]
     speeds = limit_command(config.robot, float(v_r), float(w_r)) if rolling_start else (0.0, 0.0)
     plant.place(np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)]),
                 speeds)
-    noise = sensor_noise(config, steps + 1)
-
-    state = np.empty((steps + 1, 3))
-    measured = np.empty((steps + 1, 3))
-    eta = np.empty(steps + 1)
-    control = np.empty((steps, 2))
-    applied = np.empty((steps, 2))
-    eta_used = np.empty(steps)
-    status = np.empty(steps, dtype=object)
-    step_time_ns = np.empty(steps)
-    clock = time.perf_counter_ns
-    for k in range(steps):
-        state[k] = plant.pose()
-        eta[k] = plant.skid_velocity()
-        measured[k] = state[k] + noise[k]
-        told = float(eta[k]) if tracker.wants_eta else None
-        odometry = plant.odometry() if k > 0 else None
-        before = clock()
-        command = tracker.command(k, measured[k], told, odometry)
-        step_time_ns[k] = clock() - before
-        control[k] = command
-        status[k] = tracker.last_status
-        eta_used[k] = tracker.last_eta
-        applied[k] = plant.apply(command)
-    state[steps] = plant.pose()
-    eta[steps] = plant.skid_velocity()
-    measured[steps] = state[steps] + noise[steps]
-
-    result = SimResult(
-        label=label or tracker.label,
-        config=config,
-        t=t,
-        state=state,
-        measured=measured,
-        reference=reference,
-        eta=eta,
-        control=control,
-        applied=applied,
-        eta_used=eta_used,
-        status=status.astype(str),
-        step_time_us=step_time_ns / 1000.0,
-    )
-    result.metrics = run_metrics(result)
-    result.wall_time_s = time.perf_counter() - started
-    return result
+    return run_closed_loop(config, plant, tracker, label, started)

@@ -91,9 +91,13 @@ class MujocoPlant:
         heading = heading_from_quaternion(self.data.qpos[3:7])
         return float(lateral_skid_velocity(self.data.qvel[0:2], heading))
 
-    def apply(self, command: tuple[float, float]) -> tuple[float, float]:
-        """Receives a command, runs one sampling period with the command due now
-        (``[plant].delay_steps`` samples old, within the robot's limits) and returns it."""
+    def skid(self, k: int) -> float:
+        """The skid velocity at sample ``k``: measured now, as :meth:`skid_velocity`."""
+        return self.skid_velocity()
+
+    def apply(self, k: int, command: tuple[float, float]) -> tuple[float, float]:
+        """Receives the command of sample ``k``, runs one sampling period with the command due
+        now (``[plant].delay_steps`` samples old, within the robot's limits) and returns it."""
         self._queue.append(limit_command(self.robot, *command))
         v, w = self._queue.popleft()
         left, right = self._wheel_targets(v, w)
