@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 from mactrack.config import Config, RobotConfig
 from mactrack.paths import path_from_config
-from mactrack.peers.checks import checked_pose, positive
+from mactrack.peers.checks import positive
+from mactrack.peers.kinematic import KinematicPeer
 from mactrack.peers.prediction import DelayLine
 from mactrack.peers.reference import ReferenceTable
-from mactrack.plant import limit_command
 from mactrack.tracking import FloatArray
 
 # Chosen by benches/tune_peers.py over Kx in {0.3, 1, 3, 10} x Ky in {10, 30, 100, 200, 300,
@@ -51,18 +51,14 @@ class KanayamaGains:
             positive(name, getattr(self, name))
 
 
-class KanayamaTracker:
+class KanayamaTracker(KinematicPeer):
     """Kanayama 1990 on a tabulated reference, inside the robot's limits."""
-
-    wants_eta = False
 
     def __init__(self, reference: ReferenceTable, robot: RobotConfig, delay: DelayLine,
                  gains: KanayamaGains, label: str = "kanayama") -> None:
+        super().__init__(robot, delay, label)
         self.reference = reference
-        self.robot = robot
-        self.delay = delay
         self.gains = gains
-        self.label = label
 
     @classmethod
     def from_config(cls, config: Config, *, Kx: float = DEFAULT_KX, Ky: float = DEFAULT_KY,
@@ -73,13 +69,9 @@ class KanayamaTracker:
         reference = ReferenceTable(path_from_config(config), T, config.steps + d + 1)
         return cls(reference, config.robot, DelayLine(d, T), KanayamaGains(Kx, Ky, Kth), label)
 
-    def reset(self) -> None:
-        self.delay.reset()
-
     def command(self, k: int, pose: FloatArray, eta: float | None,
                 odometry: tuple[float, float] | None = None) -> tuple[float, float]:
-        x, y, theta = self.delay.predict(checked_pose(pose), 0.0)
-        j = k + self.delay.delay_steps
+        x, y, theta, j = self.predicted(k, pose)
         x_r, y_r, theta_r = self.reference.pose(j)
         v_r, w_r = self.reference.speeds(j)
         cos_th, sin_th = math.cos(theta), math.sin(theta)
@@ -90,14 +82,4 @@ class KanayamaTracker:
         g = self.gains
         v = v_r * math.cos(e_th) + g.Kx * e_x
         w = w_r + v_r * (g.Ky * e_y + g.Kth * math.sin(e_th))
-        command = limit_command(self.robot, v, w)
-        self.delay.push(command)
-        return command
-
-    @property
-    def last_status(self) -> str:
-        return "converged"
-
-    @property
-    def last_eta(self) -> float:
-        return 0.0
+        return self.issue(v, w)

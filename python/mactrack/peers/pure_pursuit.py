@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 from mactrack.config import Config, RobotConfig
 from mactrack.paths import path_from_config
-from mactrack.peers.checks import checked_pose, non_negative, positive
+from mactrack.peers.checks import non_negative, positive
+from mactrack.peers.kinematic import KinematicPeer
 from mactrack.peers.prediction import DelayLine
 from mactrack.peers.reference import ReferenceTable
-from mactrack.plant import limit_command
 from mactrack.tracking import FloatArray
 
 # Chosen by benches/tune_peers.py over look_ahead_s in {0.1, 0.15, 0.2, 0.3, 0.5, 0.7, 1} x
@@ -53,19 +53,15 @@ class PursuitGains:
         non_negative("speed_gain", self.speed_gain)
 
 
-class PurePursuitTracker:
+class PurePursuitTracker(KinematicPeer):
     """Pure pursuit of the timed reference, inside the robot's limits."""
-
-    wants_eta = False
 
     def __init__(self, reference: ReferenceTable, goal: ReferenceTable, robot: RobotConfig,
                  delay: DelayLine, gains: PursuitGains, label: str = "pure-pursuit") -> None:
+        super().__init__(robot, delay, label)
         self.reference = reference
         self.goal = goal
-        self.robot = robot
-        self.delay = delay
         self.gains = gains
-        self.label = label
 
     @classmethod
     def from_config(cls, config: Config, *, look_ahead_s: float = DEFAULT_LOOK_AHEAD_S,
@@ -81,13 +77,9 @@ class PurePursuitTracker:
                    ReferenceTable(path, T, samples, offset_s=gains.look_ahead_s),
                    config.robot, DelayLine(d, T), gains, label)
 
-    def reset(self) -> None:
-        self.delay.reset()
-
     def command(self, k: int, pose: FloatArray, eta: float | None,
                 odometry: tuple[float, float] | None = None) -> tuple[float, float]:
-        x, y, theta = self.delay.predict(checked_pose(pose), 0.0)
-        j = k + self.delay.delay_steps
+        x, y, theta, j = self.predicted(k, pose)
         x_r, y_r, _ = self.reference.pose(j)
         v_r, w_r = self.reference.speeds(j)
         x_g, y_g, _ = self.goal.pose(j)
@@ -104,14 +96,4 @@ class PurePursuitTracker:
             if abs(v * kappa) > self.robot.w_max:
                 v = self.robot.w_max / abs(kappa)
             w = v * kappa
-        command = limit_command(self.robot, v, w)
-        self.delay.push(command)
-        return command
-
-    @property
-    def last_status(self) -> str:
-        return "converged"
-
-    @property
-    def last_eta(self) -> float:
-        return 0.0
+        return self.issue(v, w)
