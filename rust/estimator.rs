@@ -47,7 +47,7 @@ pub struct EstimatorSettings {
     /// [m/s^2 / sqrt(s)]. Default 0.003.
     pub eta_rate_noise: f64,
     /// Smooth change of the skid: spectral density of the white noise on `eta_accel`
-    /// [m/s^3 / sqrt(s)]. Default 0.02.
+    /// [m/s^3 / sqrt(s)]. Default 0.01.
     pub eta_jerk_noise: f64,
     /// Unmodelled motion of the pose (wheel slip along the track, ...): spectral density of
     /// the noise on x and y [m / sqrt(s)]. Default 0.0001.
@@ -71,7 +71,7 @@ impl EstimatorSettings {
             heading_noise,
             eta_noise: 0.001,
             eta_rate_noise: 0.003,
-            eta_jerk_noise: 0.02,
+            eta_jerk_noise: 0.01,
             position_process_noise: 0.0001,
             heading_process_noise: 0.0001,
             rho,

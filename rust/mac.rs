@@ -10,7 +10,10 @@
 //! 4. the reference outputs at `(k+sigma-1)T` and `(k+sigma)T`, with the heading shifted by the
 //!    crab angle `asin(eta / v_r)` when `crab` is on (eta forecast for each of the two samples):
 //!    under skid, H stays on the path only if the robot points that much to the side the skid
-//!    comes from;
+//!    comes from. With a `lateral_time_constant` `tau > 0` the angle at `(k+sigma)T` also turns
+//!    H back onto the path: `-e_lat / (v_r tau)` for H's lateral offset `e_lat` at
+//!    `(k+sigma-1)T` (beyond the seed: tracking C alone leaves H's offset unseen, since
+//!    `H = C - c (cos th, sin th)`, so an error in the skid's crab angle would stay in H);
 //! 5. eq. 21: `y_d = y_sp(k+sigma) + epsilon (yhat(k+sigma-1) - anchor)`, where the anchor is
 //!    `y_sp(k+sigma-1)` in the tracking form (the gap to the moving reference shrinks by
 //!    `epsilon` per step) or `y_sp(k+sigma)` in the seed's set-point form
@@ -75,6 +78,11 @@ pub struct MacSettings {
     pub prediction: Prediction,
     /// Shift the reference heading by the crab angle under skid. Default on.
     pub crab: bool,
+    /// Time constant `tau` [s] over which the crab angle turns H's lateral offset from the path
+    /// back to zero (module docs, step 4); 0 turns it off, else `tau >= T`. Needs `crab`
+    /// and the point output. Default 0.15 (1.5 T); the Python `MacController` turns it on by
+    /// default only with the skid estimate, whose filtered pose it works from.
+    pub lateral_time_constant: f64,
     /// Input delay `d` [samples]; `sigma = d + 1`. Default 0.
     pub delay_steps: usize,
     /// Admissible inputs. Default `|v| <= 1 m/s`, `|w| <= 3 rad/s`.
@@ -93,6 +101,7 @@ impl Default for MacSettings {
             reference: ReferenceForm::Tracking,
             prediction: Prediction::Measured,
             crab: true,
+            lateral_time_constant: 0.15,
             delay_steps: 0,
             bounds: InputBounds::new(1.0, 3.0, None).expect("default bounds are valid"),
             solver: SolverSettings::default(),
@@ -183,6 +192,12 @@ impl MacLaw {
                 OutputMap::pose(weights)?;
             }
         }
+        check_range(
+            "lateral_time_constant",
+            settings.lateral_time_constant,
+            "0 (off) or a number >= T [s]",
+            |tau| tau == 0.0 || tau >= settings.period,
+        )?;
         check_solver(&settings.solver)?;
         let phi = taylor_map_of_order(settings.order)?;
         let phi_du = taylor_map_of_order(settings.order)?;
@@ -278,14 +293,23 @@ impl MacLaw {
         let yhat_prev = add(&output.eval(&xbar), &correction);
 
         // 4. reference outputs, crab-consistent when asked: the angle at (k+sigma)T from the
-        // skid forecast for that sample; the one at (k+sigma-1)T is the angle the previous
-        // step gave the same reference pose, so consecutive steps aim at the same points.
+        // skid forecast for that sample and H's lateral offset; the one at (k+sigma-1)T is the
+        // angle the previous step gave the same reference pose, so consecutive steps aim at
+        // the same points.
         let sigma = self.sigma;
-        let (crab_now, crab_next) = if s.crab && !skid.is_zero() {
-            let next = crab_angle(skid.at_sample(sigma, period), reference_now, reference_next, period);
+        let correcting = s.lateral_time_constant > 0.0 && matches!(output, OutputMap::Point { .. });
+        let (crab_now, crab_next) = if s.crab && (correcting || !skid.is_zero()) {
+            let motion = ReferenceStep::between(reference_now, reference_next, period);
+            let correction = if correcting {
+                motion.lateral_correction(&xbar, reference_now, s.lateral_time_constant)
+            } else {
+                0.0
+            };
+            let next = (motion.crab_angle(skid.at_sample(sigma, period)) + correction)
+                .clamp(-MAX_CRAB_ANGLE, MAX_CRAB_ANGLE);
             let now = match self.previous_reference {
-                Some((pose, angle)) if pose == *reference_now => angle,
-                _ => crab_angle(skid.at_sample(sigma - 1, period), reference_now, reference_next, period),
+                Some((pose, angle)) if same_pose(&pose, reference_now) => angle,
+                _ => motion.crab_angle(skid.at_sample(sigma - 1, period)),
             };
             (now, next)
         } else {
@@ -421,17 +445,56 @@ fn check_solver(solver: &SolverSettings) -> Result<(), Error> {
     })
 }
 
-/// The crab angle that keeps H on a path run at `v_r` under skid `eta`: with the body-frame
-/// velocity of H `(v, -eta)` along the path tangent, `sin(angle) = eta / v_r`. `v_r` is the
-/// reference speed between the two reference poses; `|eta| / v_r` is limited to
-/// `sin(MAX_CRAB_ANGLE)`, and a standing reference gets no crab.
-pub fn crab_angle(eta: f64, reference_now: &[f64; 3], reference_next: &[f64; 3], period: f64) -> f64 {
-    let v_r = (reference_next[0] - reference_now[0]).hypot(reference_next[1] - reference_now[1]) / period;
-    if v_r <= 1e-9 {
-        return 0.0;
+/// The reference's motion over one period, from `reference_now` to `reference_next`: its
+/// direction and its speed `v_r`, which the crab angle and the lateral correction need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceStep {
+    /// Unit vector along the step (zero for a standing reference).
+    direction: [f64; 2],
+    /// `v_r` [m/s].
+    speed: f64,
+}
+
+impl ReferenceStep {
+    /// The step between two reference poses `period` apart.
+    pub fn between(reference_now: &[f64; 3], reference_next: &[f64; 3], period: f64) -> Self {
+        let (dx, dy) = (reference_next[0] - reference_now[0], reference_next[1] - reference_now[1]);
+        let length = dx.hypot(dy);
+        if length <= 1e-9 * period {
+            return Self { direction: [0.0, 0.0], speed: 0.0 };
+        }
+        Self { direction: [dx / length, dy / length], speed: length / period }
     }
-    let limit = MAX_CRAB_ANGLE.sin();
-    (eta / v_r).clamp(-limit, limit).asin()
+
+    /// The crab angle that keeps H on a path run at `v_r` under skid `eta`: with the
+    /// body-frame velocity of H `(v, -eta)` along the path tangent, `sin(angle) = eta / v_r`,
+    /// `|eta| / v_r` limited to `sin(MAX_CRAB_ANGLE)`. A standing reference gets no crab.
+    pub fn crab_angle(&self, eta: f64) -> f64 {
+        if self.speed == 0.0 || eta == 0.0 {
+            return 0.0;
+        }
+        let limit = MAX_CRAB_ANGLE.sin();
+        (eta / self.speed).clamp(-limit, limit).asin()
+    }
+
+    /// The heading shift that turns H back onto the path (module docs, step 4): H's offset
+    /// `e_lat` from `reference_now` across the step (positive to the left) asks for
+    /// `-e_lat / (v_r tau)`, under which H's lateral velocity `v_r sin(angle)` closes it over
+    /// `tau`; limited to `MAX_CRAB_ANGLE`. A standing reference gets none.
+    pub fn lateral_correction(&self, h_pose: &[f64; 3], reference_now: &[f64; 3], tau: f64) -> f64 {
+        if self.speed == 0.0 {
+            return 0.0;
+        }
+        let [along_x, along_y] = self.direction;
+        let lateral = -along_y * (h_pose[0] - reference_now[0]) + along_x * (h_pose[1] - reference_now[1]);
+        (-lateral / (self.speed * tau)).clamp(-MAX_CRAB_ANGLE, MAX_CRAB_ANGLE)
+    }
+}
+
+/// The same pose, headings compared modulo a turn.
+#[inline]
+fn same_pose(a: &[f64; 3], b: &[f64; 3]) -> bool {
+    a[0] == b[0] && a[1] == b[1] && wrap_angle(a[2] - b[2]).abs() <= 1e-12
 }
 
 #[inline]
@@ -457,7 +520,8 @@ mod tests {
 
     #[test]
     fn nominal_point_error_shrinks_by_epsilon_each_step() {
-        let settings = MacSettings { epsilon: 0.6, ..Default::default() };
+        // the seed's law: no lateral correction of H
+        let settings = MacSettings { epsilon: 0.6, lateral_time_constant: 0.0, ..Default::default() };
         let mut law = MacLaw::new(settings).unwrap();
         let output = settings.output;
         let mut x = [0.01, -0.008, 0.9];
@@ -496,6 +560,50 @@ mod tests {
         assert!(worst_late < 1e-5, "H error {worst_late}");
     }
 
+    /// The late lateral error of H on a straight path when the plant skids `eta_plant` and the
+    /// law is told `eta_told`.
+    fn late_h_error_under_a_misjudged_skid(lateral_time_constant: f64, eta_told: f64, eta_plant: f64) -> f64 {
+        let mut law = MacLaw::new(MacSettings { lateral_time_constant, ..Default::default() }).unwrap();
+        let mut x = [0.0, 0.0, 0.9];
+        let mut worst_late = 0.0f64;
+        for k in 0..300 {
+            let (r0, r1) = (straight_reference(k, 0.3, 0.1), straight_reference(k + 1, 0.3, 0.1));
+            let step = law.step(&x, &r0, &r1, SkidForecast::held(eta_told)).unwrap();
+            x = exact_unicycle_step(&x, &step.control, eta_plant, 0.1);
+            if k > 200 {
+                let r = straight_reference(k + 1, 0.3, 0.1);
+                worst_late = worst_late.max((x[0] - r[0]).hypot(x[1] - r[1]));
+            }
+        }
+        worst_late
+    }
+
+    #[test]
+    fn lateral_correction_shrinks_the_offset_a_wrong_crab_angle_leaves_in_h() {
+        // told half the skid: the crab angle is short by ~0.1 rad, and C's tracking hides it
+        let uncorrected = late_h_error_under_a_misjudged_skid(0.0, 0.03, 0.06);
+        let corrected = late_h_error_under_a_misjudged_skid(0.15, 0.03, 0.06);
+        assert!(uncorrected > 0.005, "uncorrected H error {uncorrected}");
+        // proportional correction: the offset falls by about 1 + c / (v_r tau) = 3.2
+        assert!(corrected < 0.4 * uncorrected, "{corrected} vs {uncorrected}");
+        // and a skid told right is still held exactly
+        assert!(late_h_error_under_a_misjudged_skid(0.15, 0.06, 0.06) < 1e-5);
+    }
+
+    #[test]
+    fn lateral_correction_turns_h_towards_the_path() {
+        let r0 = [0.0, 0.0, 0.0];
+        let motion = ReferenceStep::between(&r0, &[0.03, 0.0, 0.0], 0.1);
+        // H 3 mm to the left of a path run at 0.3 m/s: turn right, by 0.003 / (0.3 * 0.15)
+        let angle = motion.lateral_correction(&[0.0, 0.003, 0.0], &r0, 0.15);
+        assert!((angle + 0.003 / (0.3 * 0.15)).abs() < 1e-12, "{angle}");
+        assert!(motion.lateral_correction(&[0.0, -0.003, 0.0], &r0, 0.15) > 0.0);
+        // along the path is no lateral error; a standing reference asks for nothing
+        assert_eq!(motion.lateral_correction(&[0.01, 0.0, 0.0], &r0, 0.15), 0.0);
+        let standing = ReferenceStep::between(&r0, &r0, 0.1);
+        assert_eq!(standing.lateral_correction(&[0.0, 0.003, 0.0], &r0, 0.15), 0.0);
+    }
+
     #[test]
     fn delayed_plant_is_tracked_when_the_law_knows_the_delay() {
         let settings = MacSettings { delay_steps: 2, ..Default::default() };
@@ -528,6 +636,8 @@ mod tests {
         assert!(e.to_string().starts_with("epsilon = 1"));
         let e = MacLaw::new(MacSettings { order: 0, ..Default::default() }).unwrap_err();
         assert!(e.to_string().starts_with("order = 0"));
+        let e = MacLaw::new(MacSettings { lateral_time_constant: 0.08, ..Default::default() }).unwrap_err();
+        assert_eq!(e.to_string(), "lateral_time_constant = 0.08: expected 0 (off) or a number >= T [s]");
         let mut law = MacLaw::new(MacSettings::default()).unwrap();
         let e = law.step(&[0.0, f64::NAN, 0.0], &[0.0; 3], &[0.0; 3], SkidForecast::default()).unwrap_err();
         assert_eq!(e.to_string(), "pose[1] = NaN: expected a finite number");
@@ -535,8 +645,8 @@ mod tests {
 
     #[test]
     fn crab_angle_points_into_the_skid() {
-        let a = crab_angle(0.1, &[0.0, 0.0, 0.0], &[0.02, 0.0, 0.0], 0.1);
-        assert!((a - 0.5f64.asin()).abs() < 1e-12);
-        assert_eq!(crab_angle(0.1, &[1.0, 1.0, 0.0], &[1.0, 1.0, 0.0], 0.1), 0.0);
+        let motion = ReferenceStep::between(&[0.0, 0.0, 0.0], &[0.02, 0.0, 0.0], 0.1);
+        assert!((motion.crab_angle(0.1) - 0.5f64.asin()).abs() < 1e-12);
+        assert_eq!(ReferenceStep::between(&[1.0, 1.0, 0.0], &[1.0, 1.0, 0.0], 0.1).crab_angle(0.1), 0.0);
     }
 }

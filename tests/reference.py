@@ -1,7 +1,7 @@
 """Independent NumPy reference of the seed's equations, the oracle of the property tests.
 
 Written from the paper (../shared/paper.md, equations cited by number) and the contract of the
-Python API (notes/LAW.md), not from the Rust core. State ``X = [x_H, y_H, theta]``, control
+Python API (docs/LAW.md), not from the Rust core. State ``X = [x_H, y_H, theta]``, control
 ``U = [v, omega]``, skid velocity ``eta`` of eq. 5/6; ``U`` and ``eta`` are held constant over a
 sampling period ``T`` (zero-order hold, seed Section 3).
 
@@ -108,7 +108,7 @@ def phi_with_jacobian(state, control, eta: float, T: float, order: int) -> tuple
 
 @dataclass(frozen=True)
 class MacConfig:
-    """The constructor arguments of ``mactrack.MacController`` that define the law (LAW.md)."""
+    """The constructor arguments of ``mactrack.MacController`` that define the law (docs/LAW.md)."""
 
     T: float = 0.1
     order: int = 3
@@ -119,6 +119,7 @@ class MacConfig:
     reference: str = "tracking"
     prediction: str = "measured"
     crab: bool = True
+    lateral_time_constant: float | None = None
     skid: str = "ignore"
     skid_rate: str = "extrapolate"
     delay_steps: int = 0
@@ -164,6 +165,28 @@ def crab_angle(r0, r1, eta: float, cfg: MacConfig) -> float:
         return 0.0
     limit = math.sin(math.radians(60.0))
     return math.asin(min(max(eta / v_r, -limit), limit))
+
+
+def lateral_time_constant(cfg: MacConfig) -> float:
+    """tau of LAW step 5: as given, else 1.5 T with skid = "estimate" and 0 (off) otherwise."""
+    if cfg.lateral_time_constant is not None:
+        return cfg.lateral_time_constant
+    return 1.5 * cfg.T if cfg.skid == "estimate" else 0.0
+
+
+def lateral_correction(h_pose, r0, r1, cfg: MacConfig) -> float:
+    """LAW step 5: the heading shift -e_lat / (v_r tau) that closes H's lateral offset e_lat
+    from the reference pose r0, across the reference's step r0 -> r1 (left positive), over
+    tau, limited to 60 deg."""
+    tau = lateral_time_constant(cfg)
+    chord = np.asarray(r1[:2], dtype=float) - np.asarray(r0[:2], dtype=float)
+    v_r = float(np.linalg.norm(chord)) / cfg.T
+    if tau == 0.0 or cfg.output != "point" or v_r <= 1e-9:
+        return 0.0
+    offset = np.asarray(h_pose[:2], dtype=float) - np.asarray(r0[:2], dtype=float)
+    left = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
+    limit = math.radians(60.0)
+    return min(max(-float(offset @ left) / (v_r * tau), -limit), limit)
 
 
 def wheel_speeds(u, cfg: MacConfig) -> tuple[float, float]:
@@ -448,10 +471,14 @@ class ReferenceMac:
         offset = output_difference(y_k, output_map(x_m, cfg), cfg)
         y_hat = output_map(xbar, cfg) + offset
         sigma = cfg.delay_steps + 1
-        if cfg.crab and (e != 0.0 or rate != 0.0):
-            alpha_next = crab_angle(r0, r1, at_sample(sigma), cfg)
+        correction = lateral_correction(xbar, r0, r1, cfg)
+        correcting = lateral_time_constant(cfg) > 0.0 and cfg.output == "point"
+        if cfg.crab and (correcting or e != 0.0 or rate != 0.0):
+            limit = math.radians(60.0)
+            alpha_next = min(max(crab_angle(r0, r1, at_sample(sigma), cfg) + correction, -limit), limit)
             previous = self._previous_reference
-            if previous is not None and np.array_equal(previous[0], r0):
+            if (previous is not None and np.array_equal(previous[0][:2], r0[:2])
+                    and abs(wrap_angle(previous[0][2] - r0[2])) <= 1e-12):
                 alpha_now = previous[1]
             else:
                 alpha_now = crab_angle(r0, r1, at_sample(sigma - 1), cfg)

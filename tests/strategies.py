@@ -70,8 +70,9 @@ def mac_configs(
 ) -> MacConfig:
     """Controller configurations with skid="known"; keyword arguments pin fields to a value or
     to a strategy."""
+    T = draw(reals(T_min, 0.5))
     drawn = dict(
-        T=draw(reals(T_min, 0.5)),
+        T=T,
         order=draw(st.integers(1, 6)),
         epsilon=draw(reals(0.0, 0.95)),
         output=draw(st.sampled_from(outputs)),
@@ -80,6 +81,9 @@ def mac_configs(
         reference=draw(st.sampled_from(("tracking", "setpoint"))),
         prediction=draw(st.sampled_from(("measured", "open-loop"))),
         crab=draw(st.booleans()),
+        lateral_time_constant=draw(
+            st.one_of(st.none(), st.just(0.0), reals(1.0, 3.0).map(lambda f: f * T))
+        ),
         skid="known",
         delay_steps=draw(st.integers(0, max_delay)),
         v_max=draw(reals(0.5, 2.0)),
@@ -93,15 +97,16 @@ def mac_configs(
 
 @st.composite
 def nominal_cases(draw) -> tuple[MacConfig, Track]:
-    """Cases of the nominal property (LAW.md): point output, tracking form, skid known with crab
-    off or eta = 0, bounds wide enough to stay inactive near the track.
+    """Cases of the nominal property (docs/LAW.md): point output, tracking form, skid known with
+    crab off or eta = 0, no lateral correction of H (the seed's law), bounds wide enough to stay
+    inactive near the track.
 
     Order 1 is left out: its map moves the C point laterally by at most c per sample, so eq. 24
     need not have a root.
     """
     cfg = draw(
         mac_configs(outputs=("point",), max_delay=2, T_min=0.05, order=st.integers(2, 6),
-                    reference="tracking", v_max=5.0, w_max=15.0)
+                    reference="tracking", lateral_time_constant=0.0, v_max=5.0, w_max=15.0)
     )
     track = draw(tracks(offset=0.03, heading_offset=0.2))
     if cfg.crab or draw(st.booleans()):

@@ -137,6 +137,17 @@ def test_settle_time_must_leave_something_to_measure() -> None:
         config_from_toml("[sim]\nduration = 80.0\n[metrics]\nsettle_time = 90.0\n")
 
 
+def test_lateral_time_constant_is_off_or_at_least_a_period() -> None:
+    with pytest.raises(
+        ConfigError,
+        match=r"controller\.lateral_time_constant = 0\.08: expected 0 \(off\) or a number >= "
+              r"controller\.T = 0\.1 \[s\]",
+    ):
+        config_from_toml("[controller]\nlateral_time_constant = 0.08\n")
+    assert config_from_toml("[controller]\nlateral_time_constant = 0\n").controller.lateral_time_constant == 0
+    assert config_from_toml("[controller]\nT = 0.2\nlateral_time_constant = 0.2\n")
+
+
 def test_missing_file_and_bad_toml_are_one_line_errors(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="does not exist"):
         load_config(tmp_path / "nope.toml")

@@ -38,6 +38,8 @@ SHORT_FIG8 = {
     "path": {"kind": "figure8", "size": 2.0, "period": 40.0},
     "sim": {"duration": 8.0, "start": [0.0, 0.0], "start_heading_deg": 30.0},
     "metrics": {"settle_time": 4.0},
+    # as the physics cases: no lateral correction of H on the lagging wheels (README, physics)
+    "controller": {"lateral_time_constant": 0.0},
 }
 
 

@@ -71,3 +71,36 @@ def test_seed_literal_pose_output_does_not_hold_the_path_under_skid() -> None:
     point = simulate(variant_config(scenario_config("fig8-skid"), "mac-point")).metrics
     assert literal["rms_pos_settled"] > 0.1  # metres: the robot leaves the path
     assert point["rms_pos_settled"] < 1e-3 * literal["rms_pos_settled"]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_fig8_skid_noisy_is_held_within_4_mm_on_each_noise_sequence(seed: int) -> None:
+    config = scenario_config("fig8-skid-noisy").with_changes({"sensors": {"seed": seed}})
+    m = simulate(config).metrics
+    assert m["rms_pos_settled"] <= 4.0 * MM
+    assert m["solver_failures"] == 0
+
+
+@pytest.mark.parametrize(
+    ("skid", "path"),
+    [
+        ([{"kind": "constant", "value": -0.04}], {"kind": "figure8", "size": 2.5, "period": 45.0}),
+        ([{"kind": "sine", "amplitude": 0.05, "omega": 0.4, "phase": 2.0}],
+         {"kind": "circle", "size": 1.5, "period": 30.0}),
+    ],
+)
+def test_noisy_sensors_on_unseen_slow_skids_and_paths_stay_within_4_mm(skid, path) -> None:
+    config = scenario_config("fig8-skid-noisy").with_changes(
+        {"skid": {"terms": skid}, "path": path, "sensors": {"seed": 7},
+         "sim": {"start": [0.03, -0.02], "start_heading_deg": 20.0}}
+    )
+    m = simulate(config).metrics
+    assert m["rms_pos_settled"] <= 4.0 * MM
+    assert m["solver_failures"] == 0
+
+
+def test_lateral_correction_takes_the_crab_angles_noise_out_of_h() -> None:
+    corrected = _metrics("fig8-skid-noisy")
+    uncorrected = _metrics("fig8-skid-noisy", lateral_time_constant=0.0)
+    assert corrected["rms_pos_settled"] < 0.92 * uncorrected["rms_pos_settled"]
+    assert corrected["rms_cross_track_settled"] < 0.92 * uncorrected["rms_cross_track_settled"]

@@ -81,6 +81,11 @@ class ControllerConfig:
     reference: str = _spec("tracking", "choice:tracking,setpoint", None, "")
     prediction: str = _spec("measured", "choice:measured,open-loop", None, "")
     crab: bool = _spec(True, "bool", None, "true or false")
+    lateral_time_constant: float | None = _spec(
+        None, "float?", _non_negative,
+        "0 (off) or a number >= T [s], or absent for 1.5 T with skid = \"estimate\", "
+        "else 0",
+    )
     pose_weights: tuple[float, float, float] = _spec(
         (1.0, 1.0, 1.0), "floats:3", lambda w: w[0] > 0 and w[1] > 0 and w[2] >= 0,
         "3 numbers [1/m, 1/m, 1/rad], the first two > 0, the third >= 0",
@@ -107,7 +112,7 @@ class EstimatorConfig:
     )
     eta_noise: float = _spec(0.001, "float", _non_negative, "a number >= 0 [m/s/sqrt(s)]")
     eta_rate_noise: float = _spec(0.003, "float", _non_negative, "a number >= 0 [m/s^2/sqrt(s)]")
-    eta_jerk_noise: float = _spec(0.02, "float", _non_negative, "a number >= 0 [m/s^3/sqrt(s)]")
+    eta_jerk_noise: float = _spec(0.01, "float", _non_negative, "a number >= 0 [m/s^3/sqrt(s)]")
     position_process_noise: float = _spec(
         0.0001, "float", _non_negative, "a number >= 0 [m/sqrt(s)]"
     )
@@ -473,6 +478,13 @@ def _number_list(key: str, value: Any) -> tuple[float, ...]:
 
 
 def _check_across_sections(config: Config) -> None:
+    control = config.controller
+    tau = control.lateral_time_constant
+    if tau is not None and 0 < tau < control.T:
+        raise ConfigError(
+            f"controller.lateral_time_constant = {tau}: expected 0 (off) or a number >= "
+            f"controller.T = {control.T} [s]"
+        )
     if config.metrics.settle_time >= config.sim.duration:
         raise ConfigError(
             f"metrics.settle_time = {config.metrics.settle_time}: expected less than "

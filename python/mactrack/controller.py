@@ -58,6 +58,7 @@ def controller_arguments(config: Config) -> dict[str, Any]:
         "reference": control.reference,
         "prediction": control.prediction,
         "crab": control.crab,
+        "lateral_time_constant": control.lateral_time_constant,
         "skid": control.skid,
         "skid_rate": control.skid_rate,
         "delay_steps": control.delay_steps,

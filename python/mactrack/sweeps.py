@@ -5,6 +5,7 @@ variants, and reports the metrics of every run.
 - ``epsilon``: the filter parameter of eq. 21, on fig8-skid and fig8-skid-noisy (eta estimated).
 - ``order``: the Taylor truncation order M (eq. 8), on fig8-noslip and fig8-skid.
 - ``c``: the distance H -> C of the tracked point, on fig8-skid and fig8-skid-noisy.
+- ``lateral``: the time constant of H's lateral correction (0 = off), on the same two.
 - ``delay``: the plant's input delay, with the controller told it (sigma = d + 1) or not.
 - ``skid``: the fig8-skid profile scaled by a factor, with eta ignored, told and estimated.
 """
@@ -63,6 +64,10 @@ def _c(value: float, variant: str) -> Config:
     return scenario_config(variant).with_changes({"robot": {"c": value}})
 
 
+def _lateral(value: float, variant: str) -> Config:
+    return scenario_config(variant).with_changes({"controller": {"lateral_time_constant": value}})
+
+
 def _delay(value: float, variant: str) -> Config:
     told = int(value) if variant == "told" else 0
     return scenario_config("fig8-noslip").with_changes(
@@ -85,6 +90,9 @@ SWEEPS: dict[str, Sweep] = {
               ("fig8-noslip:known", "fig8-skid:known", "fig8-skid:estimate"), _order),
         Sweep("c", "c, H to C [m]", (0.02, 0.05, 0.1, 0.15, 0.2, 0.3),
               ("fig8-skid", "fig8-skid-noisy"), _c, log_x=True),
+        Sweep("lateral", "lateral_time_constant [s] (0 = off)",
+              (0.0, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0), ("fig8-skid", "fig8-skid-noisy"),
+              _lateral),
         Sweep("delay", "plant input delay [samples]", (0, 1, 2, 3, 4, 5),
               ("told", "not told"), _delay),
         Sweep("skid", "skid amplitude (x fig8-skid)", (0.0, 0.5, 1.0, 1.5, 2.0, 3.0),

@@ -79,11 +79,11 @@ impl PyMacController {
     #[pyo3(signature = (
         *, T = 0.1, order = 3, epsilon = 0.5, output = "point", c = 0.1,
         pose_weights = (1.0, 1.0, 1.0), reference = "tracking", prediction = "measured",
-        crab = true, skid = "ignore", skid_rate = "extrapolate", delay_steps = 0, v_max = 1.0, w_max = 3.0,
+        crab = true, lateral_time_constant = None, skid = "ignore", skid_rate = "extrapolate", delay_steps = 0, v_max = 1.0, w_max = 3.0,
         wheel_radius = 0.05, axle_length = 0.3, wheel_speed_max = None, accel_max = None,
         angular_accel_max = None, max_iterations = 50,
         step_tolerance = 1e-10, position_noise = 1e-6, heading_noise = 1.7453292519943295e-6,
-        eta_noise = 0.001, eta_rate_noise = 0.003, eta_jerk_noise = 0.02,
+        eta_noise = 0.001, eta_rate_noise = 0.003, eta_jerk_noise = 0.01,
         position_process_noise = 0.0001, heading_process_noise = 0.0001, rho = 0.2
     ))]
     #[allow(non_snake_case, clippy::too_many_arguments)]
@@ -97,6 +97,7 @@ impl PyMacController {
         reference: &str,
         prediction: &str,
         crab: bool,
+        lateral_time_constant: Option<f64>,
         skid: &str,
         skid_rate: &str,
         delay_steps: i64,
@@ -160,6 +161,11 @@ impl PyMacController {
             };
             bounds = bounds.with_rate_limit(rate).map_err(to_py)?;
         }
+        // H's lateral correction works from the filtered pose: on by default with the
+        // estimator, off with the raw poses of "known" and "ignore" (it would pass their
+        // sensor noise to the heading)
+        let lateral_time_constant =
+            lateral_time_constant.unwrap_or(if skid == "estimate" { 1.5 * T } else { 0.0 });
         let settings = MacSettings {
             period: T,
             order,
@@ -168,6 +174,7 @@ impl PyMacController {
             reference,
             prediction,
             crab,
+            lateral_time_constant,
             delay_steps: delay_steps as usize,
             bounds,
             solver: SolverSettings {
