@@ -475,7 +475,8 @@ class ReferenceMac:
         correcting = lateral_time_constant(cfg) > 0.0 and cfg.output == "point"
         if cfg.crab and (correcting or e != 0.0 or rate != 0.0):
             limit = math.radians(60.0)
-            alpha_next = min(max(crab_angle(r0, r1, at_sample(sigma), cfg) + correction, -limit), limit)
+            alpha = crab_angle(r0, r1, at_sample(sigma), cfg) + correction
+            alpha_next = min(max(alpha, -limit), limit)
             previous = self._previous_reference
             if (previous is not None and np.array_equal(previous[0][:2], r0[:2])
                     and abs(wrap_angle(previous[0][2] - r0[2])) <= 1e-12):

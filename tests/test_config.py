@@ -144,7 +144,8 @@ def test_lateral_time_constant_is_off_or_at_least_a_period() -> None:
               r"controller\.T = 0\.1 \[s\]",
     ):
         config_from_toml("[controller]\nlateral_time_constant = 0.08\n")
-    assert config_from_toml("[controller]\nlateral_time_constant = 0\n").controller.lateral_time_constant == 0
+    off = config_from_toml("[controller]\nlateral_time_constant = 0\n")
+    assert off.controller.lateral_time_constant == 0
     assert config_from_toml("[controller]\nT = 0.2\nlateral_time_constant = 0.2\n")
 
 

@@ -110,8 +110,9 @@ def run_closed_loop(
         eta[k] = robot.skid(k)
         told = float(eta[k]) if tracker.wants_eta else None
         odometry = robot.odometry() if k > 0 else None
+        measured = state[k] + noise[k]
         before = clock()
-        command = tracker.command(k, state[k] + noise[k], told, odometry)
+        command = tracker.command(k, measured, told, odometry)
         step_time_ns[k] = clock() - before
         control[k] = command
         status[k] = tracker.last_status
