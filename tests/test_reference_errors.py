@@ -109,6 +109,9 @@ CONSTRUCTOR_CASES = [
     ("c", dict(c=0.0, output="point")),
     ("output", dict(output="wheels")),
     ("delay_steps", dict(delay_steps=-1)),
+    ("lateral_time_constant", dict(lateral_time_constant=0.05)),
+    ("lateral_time_constant", dict(lateral_time_constant=-0.2)),
+    ("lateral_time_constant", dict(lateral_time_constant=math.inf)),
 ]
 
 
@@ -124,3 +127,12 @@ def test_constructor_accepts_the_boundary_values():
     the point output)."""
     assert mactrack.MacController(epsilon=0.0).sigma == 1
     assert mactrack.MacController(c=0.0, output="pose", delay_steps=2).sigma == 3
+    assert mactrack.MacController(T=0.2, lateral_time_constant=0.2).lateral_time_constant == 0.2
+
+
+def test_lateral_correction_is_on_by_default_only_with_the_estimate():
+    """docs/LAW.md step 5: tau = 1.5 T estimating, 0 with the raw poses of known and ignore."""
+    assert mactrack.MacController(T=0.2, skid="estimate").lateral_time_constant == pytest.approx(0.3)
+    assert mactrack.MacController(skid="known").lateral_time_constant == 0.0
+    assert mactrack.MacController(skid="ignore").lateral_time_constant == 0.0
+    assert mactrack.MacController(skid="known", lateral_time_constant=0.4).lateral_time_constant == 0.4

@@ -284,6 +284,12 @@ impl PyMacController {
         self.tracker.skid().name()
     }
 
+    /// The time constant of H's lateral correction [s] (0 = off).
+    #[getter]
+    fn lateral_time_constant(&self) -> f64 {
+        self.tracker.law().settings().lateral_time_constant
+    }
+
     /// The input delay d [samples].
     #[getter]
     fn delay_steps(&self) -> usize {
