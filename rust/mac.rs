@@ -541,25 +541,6 @@ mod tests {
         }
     }
 
-    #[test]
-    fn known_constant_skid_with_crab_holds_h_on_a_straight_path() {
-        let mut law = MacLaw::new(MacSettings::default()).unwrap();
-        let eta = 0.06;
-        let mut x = [0.0, 0.0, 0.9];
-        let mut worst_late = 0.0f64;
-        for k in 0..200 {
-            let (r0, r1) = (straight_reference(k, 0.3, 0.1), straight_reference(k + 1, 0.3, 0.1));
-            let step = law.step(&x, &r0, &r1, SkidForecast::held(eta)).unwrap();
-            x = exact_unicycle_step(&x, &step.control, eta, 0.1);
-            if k > 100 {
-                let r = straight_reference(k + 1, 0.3, 0.1);
-                worst_late = worst_late.max((x[0] - r[0]).hypot(x[1] - r[1]));
-            }
-        }
-        // the exact plant differs from the order-3 map only by truncation
-        assert!(worst_late < 1e-5, "H error {worst_late}");
-    }
-
     /// The late lateral error of H on a straight path when the plant skids `eta_plant` and the
     /// law is told `eta_told`.
     fn late_h_error_under_a_misjudged_skid(lateral_time_constant: f64, eta_told: f64, eta_plant: f64) -> f64 {
@@ -579,6 +560,13 @@ mod tests {
     }
 
     #[test]
+    fn known_constant_skid_with_crab_holds_h_on_a_straight_path() {
+        // the exact plant differs from the order-3 map only by truncation
+        let late = late_h_error_under_a_misjudged_skid(MacSettings::default().lateral_time_constant, 0.06, 0.06);
+        assert!(late < 1e-5, "H error {late}");
+    }
+
+    #[test]
     fn lateral_correction_shrinks_the_offset_a_wrong_crab_angle_leaves_in_h() {
         // told half the skid: the crab angle is short by ~0.1 rad, and C's tracking hides it
         let uncorrected = late_h_error_under_a_misjudged_skid(0.0, 0.03, 0.06);
@@ -586,8 +574,6 @@ mod tests {
         assert!(uncorrected > 0.005, "uncorrected H error {uncorrected}");
         // proportional correction: the offset falls by about 1 + c / (v_r tau) = 3.2
         assert!(corrected < 0.4 * uncorrected, "{corrected} vs {uncorrected}");
-        // and a skid told right is still held exactly
-        assert!(late_h_error_under_a_misjudged_skid(0.15, 0.06, 0.06) < 1e-5);
     }
 
     #[test]

@@ -4,21 +4,18 @@ progress lines and the argument errors."""
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import io
 import json
 
 import numpy as np
 import pytest
+from extras import needs_casadi
 from imaging import assert_real_png
 from matplotlib.figure import Figure
 
 from mactrack.cli import main
 from mactrack.commands.compare import CONTROLLERS, markdown_report, plot_comparison
 from mactrack.metrics import METRIC_KEYS
-
-needs_casadi = pytest.mark.skipif(importlib.util.find_spec("casadi") is None,
-                                  reason="the NMPC peers need casadi (the peers extra)")
 
 SCENARIOS = ("fig8-skid", "fig8-delay")
 DURATION_S = "4"

@@ -3,11 +3,11 @@ far-off starts, the NMPC's bounds and solver statuses, the delay compensation, b
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
 import pytest
+from extras import needs_casadi
 
 from mactrack import ConfigError, exact_step, simulate
 from mactrack.config import config_from_dict
@@ -15,8 +15,6 @@ from mactrack.metrics import tracking_errors
 from mactrack.peers import PEERS, peer_from_config
 from mactrack.peers.prediction import DelayLine, rk4_step
 
-needs_casadi = pytest.mark.skipif(importlib.util.find_spec("casadi") is None,
-                                  reason="the NMPC peers need casadi (the peers extra)")
 LABELS = [pytest.param(label, marks=needs_casadi) if label.startswith("nmpc") else label
           for label in PEERS]
 #: The wheel-speed limit of the limit tests: rim speed 0.05 m * 12 rad/s = 0.6 m/s < v_max.

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
+mujoco = pytest.importorskip("mujoco", reason="MuJoCo comes with the physics extra")
 
 from imaging import assert_real_png  # noqa: E402
 

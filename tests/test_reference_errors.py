@@ -132,7 +132,10 @@ def test_constructor_accepts_the_boundary_values():
 
 def test_lateral_correction_is_on_by_default_only_with_the_estimate():
     """docs/LAW.md step 5: tau = 1.5 T estimating, 0 with the raw poses of known and ignore."""
-    assert mactrack.MacController(T=0.2, skid="estimate").lateral_time_constant == pytest.approx(0.3)
-    assert mactrack.MacController(skid="known").lateral_time_constant == 0.0
-    assert mactrack.MacController(skid="ignore").lateral_time_constant == 0.0
-    assert mactrack.MacController(skid="known", lateral_time_constant=0.4).lateral_time_constant == 0.4
+    def tau(**kwargs) -> float:
+        return mactrack.MacController(**kwargs).lateral_time_constant
+
+    assert tau(T=0.2, skid="estimate") == pytest.approx(0.3)
+    assert tau(skid="known") == 0.0
+    assert tau(skid="ignore") == 0.0
+    assert tau(skid="known", lateral_time_constant=0.4) == 0.4

@@ -25,21 +25,7 @@ from mactrack.emulator import EmulatorSpec, FaultSpec, PtyServer
 Emulator = Callable[..., PtyServer]
 
 FIGURE_EIGHT = """\
-[robot]
-wheel_radius = 0.05
-axle_length = 0.30
-c = 0.10
-v_max = 1.0
-w_max = 3.0
-
-[controller]
-T = 0.1
-order = 3
-epsilon = 0.5
-output = "point"
-skid = "estimate"
-delay_steps = 0
-
+# the default robot and controller (SCENARIOS.md); the skid is estimated
 [path]
 kind = "figure8"
 size = 2.0
