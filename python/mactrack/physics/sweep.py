@@ -43,7 +43,7 @@ def realtime_factor(result: SimResult) -> float:
     return float(result.t[-1] / result.wall_time_s)
 
 
-def _floor_metrics(grip_acceleration: float) -> Callable[[SimResult], Mapping[str, Any]]:
+def floor_metrics(grip_acceleration: float) -> Callable[[SimResult], Mapping[str, Any]]:
     """The extra metrics of a run on a floor whose tyres give ``grip_acceleration``."""
 
     def metrics(result: SimResult) -> Mapping[str, Any]:
@@ -56,7 +56,7 @@ def _floor_metrics(grip_acceleration: float) -> Callable[[SimResult], Mapping[st
     return metrics
 
 
-def _floor(friction: float, build: RobotBuild, rolling_start: bool) -> Simulator:
+def floor_simulator(friction: float, build: RobotBuild, rolling_start: bool) -> Simulator:
     """The MuJoCo robot on a floor of ``friction``, as a simulator of jobs."""
 
     def run(config: Config, tracker: Tracker, label: str) -> SimResult:
@@ -78,8 +78,8 @@ def physics_jobs(
     factories = {label: controller(label) for label in PHYSICS_CONTROLLERS}
     jobs = []
     for friction in frictions:
-        simulator = _floor(friction, build, rolling_start)
-        extra = _floor_metrics(build.grip_acceleration(config.robot, friction))
+        simulator = floor_simulator(friction, build, rolling_start)
+        extra = floor_metrics(build.grip_acceleration(config.robot, friction))
         jobs += [
             Job(
                 "physics",
