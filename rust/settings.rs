@@ -416,8 +416,9 @@ controller_settings! {
         unit "s", expected "a number >= 0 [s] (0: ideal wheels), or absent when not known",
         check |tau| tau.is_none_or(|tau| (0.0..=1.0).contains(&tau));
     /// Coulomb friction of the floor under the tyres: the skid estimate changes no faster
-    /// than the grip lets the robot accelerate sideways (`grip_acceleration`). Absent: not
-    /// known.
+    /// than the grip lets the robot accelerate sideways (`grip_acceleration`), and `epsilon`'s
+    /// default closes the gap no faster than the grip allows. Absent: not known (no bound on
+    /// the skid's rate; `epsilon` assumes a floor of friction 0.3).
     [Robot] "friction" friction: Option<f64> = None,
         unit "", expected "a number > 0 (Coulomb friction), or absent when not known",
         check |mu| mu.is_none_or(|mu| mu > 0.0 && mu <= 5.0);
@@ -429,9 +430,12 @@ controller_settings! {
     [Controller] "order" order: usize = 3,
         unit "", expected "an integer with 1 <= order <= 20", check |m| (1..=MAX_ORDER).contains(m);
     /// Filter parameter of the reference trajectory (eq. 21): the share of the gap to the
-    /// reference left after each step.
-    [Controller] "epsilon" epsilon: f64 = 0.5,
-        unit "", expected "a number with 0 <= epsilon < 1", check |e| (0.0..1.0).contains(e);
+    /// reference left after each step. Absent: the larger of 0.5 and `exp(-T / tau)`, `tau =
+    /// sqrt(0.15 m / (mu g 0.75))`, so that closing a 0.15 m gap asks for about the grip's
+    /// acceleration (`friction` mu, 0.3 when not given): 0.68 by default, 0.80 on friction 0.1.
+    [Controller] "epsilon" epsilon: Option<f64> = None,
+        unit "", expected "a number with 0 <= epsilon < 1, or absent for its default",
+        check |e| e.is_none_or(|e| (0.0..1.0).contains(&e));
     /// The controlled output: `"point"` (point C, a square system) or `"pose"` (the full pose,
     /// weighted least squares: the seed-literal formulation).
     [Controller] "output" output: OutputChoice = OutputChoice::Point,
@@ -536,6 +540,15 @@ pub const ACCEL_BIAS_MAX: f64 = 0.05;
 pub const GRAVITY: f64 = 9.81;
 /// The share of the robot's weight assumed on the driven tyres (a caster carries the rest).
 pub const TYRE_LOAD_SHARE: f64 = 0.75;
+/// `epsilon` on a floor that grips well: half the gap closed per step.
+pub const EPSILON_ON_GRIP: f64 = 0.5;
+/// The floor `epsilon`'s default assumes when `[robot] friction` is not given: a smooth,
+/// dusty indoor floor (vinyl, painted concrete), below what rubber gives on most floors.
+pub const ASSUMED_FRICTION: f64 = 0.3;
+/// The gap to the reference whose closing sets `epsilon`'s default [m]: the law closes it with
+/// the time constant `sqrt(CATCH_UP_GAP / a_grip)`, so that closing a gap of this size asks for
+/// about the grip's acceleration `a_grip` (a catch-up from rest, a slide recovered).
+pub const CATCH_UP_GAP: f64 = 0.15;
 
 impl ControllerSettings {
     /// Checks every setting and their combinations; the error names the key at fault.
@@ -569,6 +582,20 @@ impl ControllerSettings {
         })
     }
 
+    /// `epsilon` of eq. 21, its default resolved: at least [`EPSILON_ON_GRIP`], and on a
+    /// slippery floor `exp(-T / tau)` with `tau = sqrt(CATCH_UP_GAP / a_grip)`, the gap's time
+    /// constant at which closing [`CATCH_UP_GAP`] asks for the grip's acceleration `a_grip =
+    /// mu g s` (`friction`, or [`ASSUMED_FRICTION`] when not given). On MuJoCo robots of 5-10
+    /// kg with 20-60 ms wheel loops, `epsilon = 0.5` from rest on friction 0.1 spun the wheels
+    /// and lost the path; 0.8 (this default there) held it (docs/physics.md).
+    pub fn epsilon(&self) -> f64 {
+        self.epsilon.unwrap_or_else(|| {
+            let grip = self.friction.unwrap_or(ASSUMED_FRICTION) * GRAVITY * TYRE_LOAD_SHARE;
+            let tau = (CATCH_UP_GAP / grip).sqrt();
+            EPSILON_ON_GRIP.max((-self.period / tau).exp())
+        })
+    }
+
     /// The largest lateral acceleration the tyres give on a floor of known friction `mu`,
     /// `mu g s` with `s` the load share [`TYRE_LOAD_SHARE`] on the driven tyres [m/s^2].
     pub fn grip_acceleration(&self) -> Option<f64> {
@@ -599,7 +626,7 @@ impl ControllerSettings {
         MacSettings {
             period: self.period,
             order: self.order,
-            epsilon: self.epsilon,
+            epsilon: self.epsilon(),
             output: match self.output {
                 OutputChoice::Point => OutputMap::Point { c: self.c },
                 OutputChoice::Pose => OutputMap::Pose { weights: self.pose_weights },
@@ -704,6 +731,30 @@ mod tests {
     }
 
     #[test]
+    fn epsilon_default_closes_the_catch_up_gap_on_the_grip() {
+        // the gap's time constant tau = -T / ln(epsilon) must make CATCH_UP_GAP / tau^2 the
+        // grip's acceleration mu g s, unless that is faster than half the gap per step
+        for (friction, period) in [(Some(0.1), 0.1), (Some(0.05), 0.05), (None, 0.2)] {
+            let settings = ControllerSettings { friction, period, ..Default::default() };
+            let epsilon = settings.epsilon();
+            let tau = -period / epsilon.ln();
+            let grip = friction.unwrap_or(ASSUMED_FRICTION) * GRAVITY * TYRE_LOAD_SHARE;
+            assert!((CATCH_UP_GAP / (tau * tau) - grip).abs() < 1e-9 * grip, "{friction:?}");
+            assert!(epsilon > EPSILON_ON_GRIP && epsilon < 1.0);
+        }
+        // a floor that grips: the grip would allow more than half the gap per step
+        let grippy = ControllerSettings { friction: Some(1.0), ..Default::default() };
+        assert_eq!(grippy.epsilon(), EPSILON_ON_GRIP);
+        // slipperier floors leave more of the gap per step
+        let at = |mu| ControllerSettings { friction: Some(mu), ..Default::default() }.epsilon();
+        assert!(at(0.05) > at(0.1) && at(0.1) > at(0.3));
+        // a value given is kept, whatever the floor
+        let told = ControllerSettings { epsilon: Some(0.2), friction: Some(0.05), ..Default::default() };
+        assert_eq!(told.epsilon(), 0.2);
+        assert_eq!(told.law_settings().epsilon, 0.2);
+    }
+
+    #[test]
     fn every_setting_round_trips_by_name() {
         let settings = ControllerSettings::default();
         for info in SETTINGS {
@@ -721,7 +772,7 @@ mod tests {
         settings.set("epsilon", SettingValue::Number(1.5)).unwrap();
         assert_eq!(
             settings.validate().unwrap_err().to_string(),
-            "epsilon = 1.5: expected a number with 0 <= epsilon < 1"
+            "epsilon = 1.5: expected a number with 0 <= epsilon < 1, or absent for its default"
         );
         let settings = ControllerSettings { wheel_speed_max: Some(f64::NAN), ..Default::default() };
         assert!(settings.validate().unwrap_err().to_string().starts_with("wheel_speed_max = NaN"));

@@ -139,11 +139,14 @@ def test_lost_means_more_than_a_decimetre_and_worse_means_beyond_the_tolerance()
             _row("a", "mac-estimate", "off", 1.06e-3, 0.11),
             _row("b", "mac-ignore", "on", 4e-3, 0.01),
             _row("b", "mac-estimate", "on", 4.25e-3, math.nan),
+            _row("c", "mac-ignore", "on", 0.5, 1.0),
+            _row("c", "mac-estimate", "on", 0.9, 1.5),
         ]
     )
-    a, b = found
+    a, b, c = found
     assert (a.ignore_lost, a.estimate_lost, a.estimate_worse) == (False, True, True)
     assert (b.ignore_lost, b.estimate_lost, b.estimate_worse) == (False, True, False)
+    assert (c.ignore_lost, c.estimate_lost, c.estimate_worse) == (True, True, False)
 
 
 def test_a_light_robot_from_rest_on_a_good_floor_is_held_by_both_modes() -> None:

@@ -87,7 +87,8 @@ def test_each_keyword_is_documented_with_its_unit() -> None:
     [
         (
             "[controller]\nepsilon = 1.5\n",
-            "controller.epsilon = 1.5: expected a number with 0 <= epsilon < 1",
+            "controller.epsilon = 1.5: expected a number with 0 <= epsilon < 1, or absent for "
+            "its default",
         ),
         ("[robot]\nv_max = -1\n", "robot.v_max = -1"),
         ("[estimator]\neta_noise = -0.1\n", "estimator.eta_noise = -0.1"),

@@ -80,7 +80,7 @@ class MacController:
         friction: float | None = None,
         T: float = 0.1,  # [s]
         order: int = 3,
-        epsilon: float = 0.5,
+        epsilon: float | None = None,
         output: Literal["point", "pose"] = "point",
         pose_weights: tuple[float, float, float] = (1.0, 1.0, 1.0),  # [1/m, 1/m, 1/rad]
         reference: Literal["tracking", "setpoint"] = "tracking",

@@ -4,7 +4,8 @@ Every run â€” the command-line tool, the simulator, the benchmarks, the tests â€
 :func:`load_config` or :func:`config_from_dict`. Units are SI (m, s, rad, m/s, rad/s) except
 keys ending in ``_deg``. Unknown sections and keys, wrong types and out-of-range values raise
 :class:`~mactrack.errors.ConfigError` with a message that names the key, its value and what
-is allowed, e.g. ``controller.epsilon = 1.5: expected a number with 0 <= epsilon < 1``.
+is allowed, e.g. ``controller.epsilon = 1.5: expected a number with 0 <= epsilon < 1, or
+absent for its default``.
 
 Each key is a dataclass field whose metadata (:func:`_spec`) holds its kind, its check, what
 is allowed and a one-line ``doc``; :mod:`mactrack.config_reference` writes the reference
@@ -114,7 +115,7 @@ class ControllerConfig:
 
     T: float = _owned("T")
     order: int = _owned("order")
-    epsilon: float = _owned("epsilon")
+    epsilon: float | None = _owned("epsilon")
     output: str = _owned("output")
     pose_weights: tuple[float, float, float] = _owned("pose_weights")
     reference: str = _owned("reference")

@@ -181,8 +181,10 @@ class Verdict:
 
     @property
     def estimate_worse(self) -> bool:
-        """Estimating left more error than ignoring, beyond the tolerance."""
-        return self.estimate_m > self.ignore_m + WORSE_TOLERANCE_M[self.noise]
+        """Estimating left more error than ignoring, beyond the tolerance (where one of the
+        two held the path: two lost runs are not compared)."""
+        both_lost = self.ignore_lost and self.estimate_lost
+        return not both_lost and self.estimate_m > self.ignore_m + WORSE_TOLERANCE_M[self.noise]
 
 
 def verdicts(runs: Sequence[Run]) -> list[Verdict]:
