@@ -6,7 +6,8 @@
   simulations are.
 - ``mac-pose-literal``: the seed's formulation as written: the full pose as output (Theorem 1
   uses ``X_m``) solved in the least-squares sense, eq. 21 in its set-point form, ``x_m``
-  simulated online (eq. 12, 20), ``eta(k)`` told and held (eq. 27-28), no crab angle.
+  simulated online (eq. 12, 20), ``eta(k)`` told and held (eq. 27-28), no crab angle, and
+  ``epsilon = 0.5`` (the seed names no value; docs/scenarios.md's minimal configuration does).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ VARIANTS: Mapping[str, Mapping[str, Any]] = {
         "crab": False,
         "skid": "known",
         "skid_rate": "hold",
+        "epsilon": 0.5,
     },
 }
 
