@@ -50,6 +50,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "mactrack.commands.plot",
         "the figures of a run from its log (CSV, JSON lines or a ROS 2 bag)",
     ),
+    "identify": (
+        "mactrack.commands.identify",
+        "the wheels' lag, the input delay and the yaw shortfall from a run's log",
+    ),
     "config": (
         "mactrack.commands.config",
         "every key at its default, or a configuration file checked without a run",

@@ -104,8 +104,14 @@ class LagFit:
     delay_residuals_rad_s: tuple[float, ...]
     #: Windows fitted.
     windows: int
-    #: The fitted window means, left and right [rad/s], one row per window.
+    #: The fitted window means, left and right [rad/s], one row per window fitted.
     fitted: FloatArray = field(repr=False)
+    #: The windows fitted [start, end] [s] and their measurements [rad/s].
+    window_s: FloatArray = field(repr=False)
+    measured: FloatArray = field(repr=False)
+    #: The fitted wheel speeds themselves: times [s] and speeds [rad/s] (left, right).
+    trace_t_s: FloatArray = field(repr=False)
+    trace_rad_s: FloatArray = field(repr=False)
 
     @property
     def delay_margin(self) -> float:
@@ -408,6 +414,7 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
     delay = int(np.argmin(costs))
     cost, tau, timeline = results[delay]
     _, gain, fitted = timeline.fit(tau, measured)
+    trace_t, trace = timeline.trace(max(tau, TAU_MIN_S), gain)
     count = measured.size
     tau_std = _tau_std(timeline, tau, measured, cost, count)
     variance = float(np.sum((measured - measured.mean(axis=0)) ** 2))
@@ -423,6 +430,10 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
         delay_residuals_rad_s=tuple(math.sqrt(c / count) for c in costs),
         windows=len(measured),
         fitted=fitted,
+        window_s=windows,
+        measured=measured,
+        trace_t_s=trace_t,
+        trace_rad_s=trace,
     )
 
 
@@ -437,7 +448,7 @@ def _minimise_tau(cost: Any) -> float:
     ratio = (math.sqrt(5.0) - 1.0) / 2.0
     a, b = high - ratio * (high - low), low + ratio * (high - low)
     fa, fb = cost(math.exp(a)), cost(math.exp(b))
-    for _ in range(40):
+    for _ in range(30):
         if fa < fb:
             high, b, fb = b, a, fa
             a = high - ratio * (high - low)
@@ -510,6 +521,31 @@ class _Timeline:
             s0 *= decay
         length = self._windows[:, 1] - self._windows[:, 0]
         return forced / length[:, None], free / length
+
+    def trace(
+        self, tau: float, coefficients: FloatArray, points: int = 8
+    ) -> tuple[FloatArray, FloatArray]:
+        """Times [s] and the fitted wheel speeds at them [rad/s] (``points`` per segment):
+        the first-order response itself, not its window means."""
+        times = [float(self._windows[0, 0])]
+        speeds = [coefficients[1].copy()]
+        forced = np.zeros(2)
+        free = 1.0
+        t = times[0]
+        fractions = np.arange(1, points + 1) / points
+        for h, active, _ in self._segments:
+            u = np.array(self._values[active]) if active >= 0 else np.zeros(2)
+            for fraction in fractions.tolist():
+                decay = math.exp(-fraction * h / tau)
+                times.append(t + fraction * h)
+                speeds.append(
+                    coefficients[0] * (u + (forced - u) * decay) + coefficients[1] * free * decay
+                )
+            decay = math.exp(-h / tau)
+            forced = u + (forced - u) * decay
+            free *= decay
+            t += h
+        return np.array(times), np.array(speeds)
 
     def fit(
         self, tau: float, measured: FloatArray, fixed: FloatArray | None = None
