@@ -82,6 +82,10 @@ class WheelRecord:
     heading_change_rad: FloatArray
     #: The odometry's turn over each window [rad].
     odometry_turn_rad: FloatArray
+    #: How long each command's cycle worked after its STATE (``work_s`` of a run's log):
+    #: the command reached the robot within it [s]; None for a simulation, whose commands
+    #: act at their stamps.
+    command_work_s: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,11 @@ class LagFit:
     delay_residuals_rad_s: tuple[float, ...]
     #: Windows fitted.
     windows: int
+    #: The share of each cycle's work after its STATE that passed before its command reached
+    #: the wheels, fitted (None: the log has no work times; commands act at their stamps).
+    transport_share: float | None
+    #: That share of the median cycle's work [s].
+    transport_s: float | None
     #: The fitted window means, left and right [rad/s], one row per window fitted.
     fitted: FloatArray = field(repr=False)
     #: The windows fitted [start, end] [s] and their measurements [rad/s].
@@ -175,8 +184,9 @@ def read_record(path: str | Path) -> WheelRecord:
 def record_from_cycles(rows: list[dict[str, Any]], source: str) -> WheelRecord:
     """The record of the cycle rows of ``mactrack run`` (:mod:`mactrack.driver.cyclelog`).
 
-    A command reached the wheels at its cycle's STATE time (the robot's clock) plus the cycle's
-    transport to the robot, which the log does not hold and the fitted lag includes. The
+    A command reached the wheels at its cycle's STATE time (the robot's clock) plus a share
+    of the cycle's work (``work_s``: the controller's step and the command's way to the
+    robot, and the ACK's way back), which the fit finds. The
     window of a row's odometry runs from the previous STATE to its own. The measured wheel
     speeds come from the odometry's ``(v, w)`` with the ``r`` and ``l`` the commands were
     computed with, which the rows themselves give (their ``v``, ``w`` and wheel speeds).
@@ -208,6 +218,11 @@ def record_from_cycles(rows: list[dict[str, Any]], source: str) -> WheelRecord:
     command = np.array(
         [[r["left_rad_s"], r["right_rad_s"]] for r in commanded if r["k"] in time_of]
     )
+    work = np.array(
+        [math.nan if r["work_s"] is None else r["work_s"] for r in commanded if r["k"] in time_of]
+    )
+    known_work = np.isfinite(work)
+    work[~known_work] = float(np.median(work[known_work])) if known_work.any() else 0.0
     windows, measured, heading, turn = [], [], [], []
     for previous, row, start, end in zip(states, states[1:], robot_t, robot_t[1:], strict=False):
         if row["v_odom_m_s"] is None or row["w_odom_rad_s"] is None or not end > start:
@@ -229,6 +244,7 @@ def record_from_cycles(rows: list[dict[str, Any]], source: str) -> WheelRecord:
         measured=np.array(measured, dtype=float).reshape(-1, 2),
         heading_change_rad=np.array(heading, dtype=float),
         odometry_turn_rad=np.array(turn, dtype=float),
+        command_work_s=work if known_work.any() else None,
     )
 
 
@@ -284,7 +300,7 @@ def _record_from_bag(directory: Path) -> WheelRecord:
 
     source = f"bag {str(directory)!r}"
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    topics = ("/cmd_vel", "/odom", "/mactrack/pose")
+    topics = ("/cmd_vel", "/odom", "/mactrack/pose", "/diagnostics")
     rows: dict[str, list[tuple[float, ...]]] = {topic: [] for topic in topics}
     try:
         with Reader(directory) as reader:
@@ -299,6 +315,8 @@ def _record_from_bag(directory: Path) -> WheelRecord:
                         message.twist.linear.x,
                         message.twist.angular.z,
                     )
+                elif connection.topic == "/diagnostics":
+                    values = (_diagnostic_work_s(message),)
                 elif connection.topic == "/odom":
                     values = (message.twist.twist.linear.x, message.twist.twist.angular.z)
                 else:
@@ -338,6 +356,12 @@ def _record_from_bag(directory: Path) -> WheelRecord:
         if info.wheel_speed_max_rad_s is not None:
             limit = info.wheel_speed_max_rad_s
             wheels = np.array([limit_wheel_speeds(a, b, limit)[:2] for a, b in wheels])
+    work = None
+    if info.hardware_id != "simulation":
+        work_at = {t: w for t, w in rows["/diagnostics"] if math.isfinite(w)}
+        if work_at:
+            work = np.array([work_at.get(t, math.nan) for t in commands[:, 0].tolist()])
+            work[~np.isfinite(work)] = float(np.median(list(work_at.values())))
     period_s = info.period_s
     if not (math.isfinite(period_s) and period_s > 0):
         period_s = float(np.median(np.diff(commands[:, 0]))) if len(commands) > 1 else 0.0
@@ -369,7 +393,17 @@ def _record_from_bag(directory: Path) -> WheelRecord:
         measured=measured,
         heading_change_rad=heading,
         odometry_turn_rad=odometry[:, 2] * (stamps - starts),
+        command_work_s=work,
     )
+
+
+def _diagnostic_work_s(message: Any) -> float:
+    """``work_s`` of a ``/diagnostics`` message of ``mactrack run`` [s], NaN without one."""
+    for status in message.status:
+        for pair in status.values:
+            if pair.key == "work_s" and pair.value:
+                return float(pair.value)
+    return math.nan
 
 
 # --------------------------------------------------------------------------- the lag
@@ -403,20 +437,32 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
     keep = np.isfinite(record.measured).all(axis=1)
     windows = record.window_s[keep]
     measured = record.measured[keep]
-    results = []
-    for delay in range(max_delay + 1):
-        timeline = _Timeline(
-            record.command_t_s + delay * record.period_s, record.command, windows
-        )
-        tau = _minimise_tau(lambda tau, tl=timeline: tl.fit(tau, measured)[0])
-        results.append((timeline.fit(tau, measured)[0], tau, timeline))
-    costs = [cost for cost, _, _ in results]
+    work = record.command_work_s
+
+    def timeline(delay: int, share: float) -> _Timeline:
+        switch_t = record.command_t_s + delay * record.period_s
+        if work is not None:
+            switch_t = switch_t + share * work
+        return _Timeline(switch_t, record.command, windows)
+
+    def best_tau(line: _Timeline) -> tuple[float, float]:
+        tau = _minimise_tau(lambda tau: line.fit(tau, measured)[0])
+        return line.fit(tau, measured)[0], tau
+
+    first_share = 0.5 if work is not None else 0.0
+    costs = [best_tau(timeline(delay, first_share))[0] for delay in range(max_delay + 1)]
     delay = int(np.argmin(costs))
-    cost, tau, timeline = results[delay]
-    _, gain, fitted = timeline.fit(tau, measured)
-    trace_t, trace = timeline.trace(max(tau, TAU_MIN_S), gain)
+    share = first_share
+    if work is not None:
+        share = _golden(lambda x: best_tau(timeline(delay, x))[0], 0.0, 1.0, 12)
+    line = timeline(delay, share)
+    cost, tau = best_tau(line)
+    costs[delay] = min(costs[delay], cost)
+    _, coefficients, fitted = line.fit(tau, measured)
+    trace_t, trace = line.trace(max(tau, TAU_MIN_S), coefficients)
     count = measured.size
-    tau_std = _tau_std(timeline, tau, measured, cost, count)
+    shifted = None if work is None else (lambda x: timeline(delay, x))
+    tau_std = _tau_std(line, tau, share, shifted, measured, cost)
     variance = float(np.sum((measured - measured.mean(axis=0)) ** 2))
     if tau <= 1.5 * TAU_MIN_S:
         tau = 0.0
@@ -424,11 +470,13 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
         tau_s=tau,
         tau_std_s=tau_std,
         delay_steps=delay,
-        gain=(float(gain[0, 0]), float(gain[0, 1])),
+        gain=(float(coefficients[0, 0]), float(coefficients[0, 1])),
         residual_rms_rad_s=math.sqrt(cost / count),
         r_squared=1.0 - cost / variance if variance > 0 else 0.0,
         delay_residuals_rad_s=tuple(math.sqrt(c / count) for c in costs),
         windows=len(measured),
+        transport_share=None if work is None else share,
+        transport_s=None if work is None else float(share * np.median(work)),
         fitted=fitted,
         window_s=windows,
         measured=measured,
@@ -437,41 +485,73 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
     )
 
 
+def _golden(cost: Any, low: float, high: float, iterations: int) -> float:
+    """The ``x`` in ``[low, high]`` of least ``cost(x)`` by golden sections (the ends
+    included)."""
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    ends = [(cost(low), low), (cost(high), high)]
+    a, b = high - ratio * (high - low), low + ratio * (high - low)
+    fa, fb = cost(a), cost(b)
+    for _ in range(iterations):
+        if fa < fb:
+            high, b, fb = b, a, fa
+            a = high - ratio * (high - low)
+            fa = cost(a)
+        else:
+            low, a, fa = a, b, fb
+            b = low + ratio * (high - low)
+            fb = cost(b)
+    return min([*ends, (fa, a), (fb, b)])[1]
+
+
 def _minimise_tau(cost: Any) -> float:
     """The ``tau`` in [TAU_MIN_S, TAU_MAX_S] of least ``cost(tau)``: a grid in log tau, then
-    golden sections about its best point."""
+    golden sections in log tau between its best point's neighbours."""
     grid = np.geomspace(TAU_MIN_S, TAU_MAX_S, 41)
     values = [cost(float(t)) for t in grid]
     best = int(np.argmin(values))
     low = math.log(grid[max(best - 1, 0)])
     high = math.log(grid[min(best + 1, len(grid) - 1)])
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = high - ratio * (high - low), low + ratio * (high - low)
-    fa, fb = cost(math.exp(a)), cost(math.exp(b))
-    for _ in range(30):
-        if fa < fb:
-            high, b, fb = b, a, fa
-            a = high - ratio * (high - low)
-            fa = cost(math.exp(a))
-        else:
-            low, a, fa = a, b, fb
-            b = low + ratio * (high - low)
-            fb = cost(math.exp(b))
-    candidates = [(values[best], float(grid[best])), (fa, math.exp(a)), (fb, math.exp(b))]
-    return min(candidates)[1]
+    refined = math.exp(_golden(lambda x: cost(math.exp(x)), low, high, 30))
+    return refined if cost(refined) <= values[best] else float(grid[best])
 
 
-def _tau_std(timeline: _Timeline, tau: float, measured: FloatArray, cost: float, n: int) -> float:
-    """Standard error of ``tau``: ``sigma^2 / (J^T J)`` with the residuals' sensitivity to
-    ``tau`` by central differences (gains and start speeds held at theirs)."""
+def _tau_std(
+    line: _Timeline,
+    tau: float,
+    share: float,
+    shifted: Any,
+    measured: FloatArray,
+    cost: float,
+) -> float:
+    """Standard error of ``tau``, Gauss-Newton: ``sigma^2 (J^T J)^-1`` with the fitted means'
+    sensitivities to ``tau`` (and to the transport share, when it was fitted: ``shifted(x)``
+    is the time line with share ``x``) by central differences, gains and start speeds held."""
+    coefficients = line.fit(tau, measured)[1]
     step = max(1e-3 * tau, 1e-6)
     low, high = max(tau - step, 0.5 * TAU_MIN_S), tau + step
-    fitted_low = timeline.fit(low, measured, timeline.fit(tau, measured)[1])[2]
-    fitted_high = timeline.fit(high, measured, timeline.fit(tau, measured)[1])[2]
-    jacobian = (fitted_high - fitted_low) / (high - low)
-    information = float(np.sum(jacobian**2))
-    sigma2 = cost / max(n - 5, 1)
-    return math.sqrt(sigma2 / information) if information > 0 else math.inf
+    columns = [
+        (line.fit(high, measured, coefficients)[2] - line.fit(low, measured, coefficients)[2])
+        / (high - low)
+    ]
+    if shifted is not None:
+        x_low, x_high = max(share - 0.02, 0.0), min(share + 0.02, 1.0)
+        columns.append(
+            (
+                shifted(x_high).fit(tau, measured, coefficients)[2]
+                - shifted(x_low).fit(tau, measured, coefficients)[2]
+            )
+            / (x_high - x_low)
+        )
+    jacobian = np.column_stack([c.ravel() for c in columns])
+    information = jacobian.T @ jacobian
+    sigma2 = cost / max(measured.size - 4 - len(columns), 1)
+    try:
+        covariance = sigma2 * np.linalg.inv(information)
+    except np.linalg.LinAlgError:
+        return math.inf
+    variance = float(covariance[0, 0])
+    return math.sqrt(variance) if variance > 0 else math.inf
 
 
 class _Timeline:
@@ -604,6 +684,14 @@ class Identified:
             f"  wheel lag: tau = {lag.tau_s * 1e3:.1f} ms +- {lag.tau_std_s * 1e3:.1f} ms, "
             f"input delay {lag.delay_steps} samples, gains {lag.gain[0]:.3f} (left) "
             f"{lag.gain[1]:.3f} (right)",
+            *(
+                []
+                if lag.transport_share is None
+                else [
+                    f"  command transport: {lag.transport_share:.2f} of each cycle's work time "
+                    f"(median {lag.transport_s * 1e3:.1f} ms) before its command acted, fitted"
+                ]
+            ),
             f"  residual: rms {lag.residual_rms_rad_s:.4f} rad/s, R^2 {lag.r_squared:.4f}; "
             "rms by delay "
             + ", ".join(f"{d}: {r:.4f}" for d, r in enumerate(lag.delay_residuals_rad_s)),
