@@ -55,7 +55,7 @@ MIN_WINDOWS = 20
 #: The commands must move the wheels by at least this much (standard deviation of the
 #: commanded wheel speeds' changes between commands) [rad/s].
 MIN_EXCITATION_RAD_S = 1e-3
-#: Least total turn, by the odometry, for a yaw shortfall [rad].
+#: Least span of the odometry's heading for a yaw shortfall [rad].
 MIN_TURN_RAD = 1.0
 #: The clock of a DU ROBO's STATE wraps after 2^32 ms (docs/protocol.md).
 _ROBOT_CLOCK_MODULUS_S = 2**32 / 1000.0
@@ -149,8 +149,7 @@ class LagFit:
 
 @dataclass(frozen=True)
 class YawFit:
-    """The body's yaw rate over the odometry's: least squares through the origin of the
-    measured heading's changes on the odometry's turns."""
+    """The body's yaw rate over the odometry's (:func:`fit_yaw`)."""
 
     #: Body yaw rate / odometry yaw rate (1: the body turns as the wheels say).
     ratio: float
@@ -650,18 +649,24 @@ class _Timeline:
 
 def fit_yaw(record: WheelRecord) -> YawFit | None:
     """The yaw shortfall (:class:`YawFit`), or None when the log has no independent heading
-    or the odometry turned less than :data:`MIN_TURN_RAD` in all."""
+    or the odometry's heading spans less than :data:`MIN_TURN_RAD`.
+
+    The measured heading (its changes summed, so unwrapped) against the odometry's heading
+    (its turns summed), by least squares with an offset: the heading's noise is white on the
+    heading itself, not on its changes, so this is the efficient fit, and its standard error
+    that of white noise on each reading."""
     keep = np.isfinite(record.heading_change_rad) & np.isfinite(record.odometry_turn_rad)
-    heading = record.heading_change_rad[keep]
-    turn = record.odometry_turn_rad[keep]
-    total = float(np.sum(np.abs(turn)))
-    if len(turn) < 3 or total < MIN_TURN_RAD:
+    heading = np.concatenate([[0.0], np.cumsum(record.heading_change_rad[keep])])
+    odometry = np.concatenate([[0.0], np.cumsum(record.odometry_turn_rad[keep])])
+    if len(odometry) < 4 or float(np.ptp(odometry)) < MIN_TURN_RAD:
         return None
-    information = float(np.sum(turn * turn))
-    ratio = float(np.sum(heading * turn) / information)
-    residual = heading - ratio * turn
-    sigma2 = float(np.sum(residual**2)) / (len(turn) - 1)
-    return YawFit(ratio, math.sqrt(sigma2 / information), len(turn), total)
+    spread = odometry - odometry.mean()
+    information = float(np.sum(spread * spread))
+    ratio = float(np.sum(spread * (heading - heading.mean())) / information)
+    residual = heading - heading.mean() - ratio * spread
+    sigma2 = float(np.sum(residual**2)) / (len(odometry) - 2)
+    turned = float(np.sum(np.abs(record.odometry_turn_rad[keep])))
+    return YawFit(ratio, math.sqrt(sigma2 / information), int(np.sum(keep)), turned)
 
 
 # --------------------------------------------------------------------------- the output
