@@ -190,9 +190,7 @@ def record_from_cycles(rows: list[dict[str, Any]], source: str) -> WheelRecord:
     speeds come from the odometry's ``(v, w)`` with the ``r`` and ``l`` the commands were
     computed with, which the rows themselves give (their ``v``, ``w`` and wheel speeds).
     """
-    commanded = [
-        r for r in rows if r["left_rad_s"] is not None and r["right_rad_s"] is not None
-    ]
+    commanded = [r for r in rows if r["left_rad_s"] is not None and r["right_rad_s"] is not None]
     if not commanded:
         raise ConfigError(
             f"{source}: no commanded wheel speeds (columns left_rad_s, right_rad_s); expected "
@@ -289,13 +287,14 @@ def _wrap(angle: float) -> float:
 def _record_from_bag(directory: Path) -> WheelRecord:
     """The record of a mactrack bag: ``/cmd_vel`` at each cycle's stamp, ``/odom``'s twist
     the mean over the window since the previous ``/odom``, ``/mactrack/pose``'s heading."""
+    from rosbags.rosbag2 import Reader, ReaderError
+    from rosbags.typesys import Stores, get_typestore
+
     from mactrack.bag import read_bag  # noqa: F401  (the bag extra's friendly error)
     from mactrack.bag.reader import planar_yaw
     from mactrack.bag.writer import BagInfo
     from mactrack.config import RobotConfig
     from mactrack.kinematics import limit_command, limit_wheel_speeds
-    from rosbags.rosbag2 import Reader, ReaderError
-    from rosbags.typesys import Stores, get_typestore
 
     source = f"bag {str(directory)!r}"
     typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -323,8 +322,7 @@ def _record_from_bag(directory: Path) -> WheelRecord:
                 rows[connection.topic].append((t_s, *values))
     except (ReaderError, FileNotFoundError) as error:
         raise ConfigError(
-            f"{source}: cannot read it ({error}); expected a ROS 2 bag directory with "
-            "metadata.yaml"
+            f"{source}: cannot read it ({error}); expected a ROS 2 bag directory with metadata.yaml"
         ) from None
     if not rows["/cmd_vel"]:
         raise ConfigError(f"{source}: no commands (/cmd_vel); expected a bag of a run")
@@ -689,19 +687,17 @@ class Identified:
             f"  wheel lag: tau = {lag.tau_s * 1e3:.1f} ms +- {lag.tau_std_s * 1e3:.1f} ms, "
             f"input delay {lag.delay_steps} samples, gains {lag.gain[0]:.3f} (left) "
             f"{lag.gain[1]:.3f} (right)",
-            *(
-                []
-                if lag.transport_share is None
-                else [
-                    f"  command transport: {lag.transport_share:.2f} of each cycle's work time "
-                    f"(median {lag.transport_s * 1e3:.1f} ms) before its command acted, fitted"
-                ]
-            ),
             f"  residual: rms {lag.residual_rms_rad_s:.4f} rad/s, R^2 {lag.r_squared:.4f}; "
             "rms by delay "
             + ", ".join(f"{d}: {r:.4f}" for d, r in enumerate(lag.delay_residuals_rad_s)),
             f"  quality: {lag.quality()}",
         ]
+        if lag.transport_share is not None and lag.transport_s is not None:
+            lines.insert(
+                2,
+                f"  command transport: {lag.transport_share:.2f} of each cycle's work time "
+                f"(median {lag.transport_s * 1e3:.1f} ms) before its command acted, fitted",
+            )
         if self.yaw is None:
             lines.append(
                 "  yaw shortfall: not known (no heading apart from the wheels, or too little "
