@@ -10,6 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from imaging import assert_real_png
 from pty_support import mactrack_cli
 
 from mactrack import load_config
@@ -63,4 +64,4 @@ def test_the_emulators_motors_come_out_of_a_runs_log(
         # the emulated body turns as its wheels say; its compass has 1 deg of noise
         shortfall = next(line for line in stdout.splitlines() if "yaw shortfall" in line)
         assert float(shortfall.split("turns ")[1].split()[0]) == pytest.approx(1.0, abs=0.02)
-        assert out.with_name(out.stem + "-identify.png").stat().st_size > 10_000
+        assert_real_png(out.with_name(out.stem + "-identify.png"))
