@@ -106,14 +106,16 @@ class LagFit:
     r_squared: float
     #: The least residual RMS of each delay tried [rad/s], index = delay.
     delay_residuals_rad_s: tuple[float, ...]
-    #: Windows fitted.
+    #: Windows scored.
     windows: int
     #: The share of each cycle's work after its STATE that passed before its command reached
     #: the wheels, fitted (None: the log has no work times; commands act at their stamps).
     transport_share: float | None
     #: That share of the median cycle's work [s].
     transport_s: float | None
-    #: The fitted window means, left and right [rad/s], one row per window fitted.
+    #: Which windows were scored (those of a command with a resent request were not).
+    scored: NDArray[np.bool_] = field(repr=False)
+    #: The fitted window means, left and right [rad/s], one row per window measured.
     fitted: FloatArray = field(repr=False)
     #: The windows fitted [start, end] [s] and their measurements [rad/s].
     window_s: FloatArray = field(repr=False)
@@ -434,17 +436,18 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
     keep = np.isfinite(record.measured).all(axis=1)
     windows = record.window_s[keep]
     measured = record.measured[keep]
-    work = record.command_work_s
+    work, resent = _work_without_resends(record.command_work_s)
 
     def timeline(delay: int, share: float) -> _Timeline:
         switch_t = record.command_t_s + delay * record.period_s
         if work is not None:
             switch_t = switch_t + share * work
-        return _Timeline(switch_t, record.command, windows)
+        return _Timeline(switch_t, record.command, windows, resent)
 
     def best_tau(line: _Timeline) -> tuple[float, float]:
+        """The least mean squared residual over ``tau``, and that ``tau``."""
         tau = _minimise_tau(lambda tau: line.fit(tau, measured)[0])
-        return line.fit(tau, measured)[0], tau
+        return line.fit(tau, measured)[0] / line.count, tau
 
     first_share = 0.5 if work is not None else 0.0
     costs = [best_tau(timeline(delay, first_share))[0] for delay in range(max_delay + 1)]
@@ -453,14 +456,15 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
     if work is not None:
         share = _golden(lambda x: best_tau(timeline(delay, x))[0], 0.0, 1.0, 12)
     line = timeline(delay, share)
-    cost, tau = best_tau(line)
-    costs[delay] = min(costs[delay], cost)
-    _, coefficients, fitted = line.fit(tau, measured)
+    mean_square, tau = best_tau(line)
+    costs[delay] = min(costs[delay], mean_square)
+    cost, coefficients, fitted = line.fit(tau, measured)
     trace_t, trace = line.trace(max(tau, TAU_MIN_S), coefficients)
-    count = measured.size
+    count = line.count
     shifted = None if work is None else (lambda x: timeline(delay, x))
     tau_std = _tau_std(line, tau, share, shifted, measured, cost)
-    variance = float(np.sum((measured - measured.mean(axis=0)) ** 2))
+    scored = measured[line.scored]
+    variance = float(np.sum((scored - scored.mean(axis=0)) ** 2))
     if tau <= 1.5 * TAU_MIN_S:
         tau = 0.0
     return LagFit(
@@ -470,16 +474,34 @@ def fit_lag(record: WheelRecord, max_delay: int = DEFAULT_MAX_DELAY) -> LagFit:
         gain=(float(coefficients[0, 0]), float(coefficients[0, 1])),
         residual_rms_rad_s=math.sqrt(cost / count),
         r_squared=1.0 - cost / variance if variance > 0 else 0.0,
-        delay_residuals_rad_s=tuple(math.sqrt(c / count) for c in costs),
-        windows=len(measured),
+        delay_residuals_rad_s=tuple(math.sqrt(c) for c in costs),
+        windows=int(np.sum(line.scored)),
         transport_share=None if work is None else share,
         transport_s=None if work is None else float(share * np.median(work)),
+        scored=line.scored,
         fitted=fitted,
         window_s=windows,
         measured=measured,
         trace_t_s=trace_t,
         trace_rad_s=trace,
     )
+
+
+#: A cycle whose work took more than this many times the median resent a request.
+RESENT_WORK_RATIO = 3.0
+
+
+def _work_without_resends(
+    work: FloatArray | None,
+) -> tuple[FloatArray | None, NDArray[np.bool_] | None]:
+    """The cycles' work with the median in place of any that took longer than
+    :data:`RESENT_WORK_RATIO` times it, and which those were: a request resent after a
+    lost reply makes a cycle's work say nothing of when its command reached the robot."""
+    if work is None:
+        return None, None
+    typical = float(np.median(work))
+    resent = work > RESENT_WORK_RATIO * typical
+    return np.where(resent, typical, work), resent
 
 
 def _golden(cost: Any, low: float, high: float, iterations: int) -> float:
@@ -540,9 +562,9 @@ def _tau_std(
             )
             / (x_high - x_low)
         )
-    jacobian = np.column_stack([c.ravel() for c in columns])
+    jacobian = np.column_stack([c[line.scored].ravel() for c in columns])
     information = jacobian.T @ jacobian
-    sigma2 = cost / max(measured.size - 4 - len(columns), 1)
+    sigma2 = cost / max(line.count - 4 - len(columns), 1)
     try:
         covariance = sigma2 * np.linalg.inv(information)
     except np.linalg.LinAlgError:
@@ -555,7 +577,13 @@ class _Timeline:
     """The commands (switching at ``command_t_s``) and the windows on one time line: the
     first-order response to them, integrated over each window."""
 
-    def __init__(self, command_t_s: FloatArray, command: FloatArray, windows: FloatArray):
+    def __init__(
+        self,
+        command_t_s: FloatArray,
+        command: FloatArray,
+        windows: FloatArray,
+        uncertain: NDArray[np.bool_] | None = None,
+    ):
         start = float(windows[0, 0])
         edges = set(windows.ravel().tolist())
         edges.update(t for t in command_t_s.tolist() if start < t < windows[-1, 1])
@@ -575,6 +603,15 @@ class _Timeline:
             inside = window if window < len(windows) and windows[window, 0] <= a else -1
             self._segments.append((b - a, active, inside))
         self._values = [tuple(map(float, row)) for row in values]
+        #: The windows the fit scores: not those in which a command of uncertain time
+        #: (``uncertain``) switched, nor the next.
+        self.scored = np.ones(len(windows), dtype=bool)
+        if uncertain is not None:
+            for t in command_t_s[uncertain].tolist():
+                hit = int(np.searchsorted(windows[:, 1], t, side="right"))
+                self.scored[hit : hit + 2] = False
+        #: The measurements the fit scores (two per scored window).
+        self.count = 2 * int(np.sum(self.scored))
 
     def responses(self, tau: float) -> tuple[FloatArray, FloatArray]:
         """The window means of the response to the commands (gain 1, at rest at the first
@@ -633,13 +670,14 @@ class _Timeline:
         forced, free = self.responses(tau)
         coefficients = np.empty((2, 2)) if fixed is None else fixed
         fitted = np.empty_like(measured)
+        scored = self.scored
         for wheel in range(2):
             basis = np.column_stack((forced[:, wheel], free))
             if fixed is None:
-                solution, *_ = np.linalg.lstsq(basis, measured[:, wheel], rcond=None)
+                solution, *_ = np.linalg.lstsq(basis[scored], measured[scored, wheel], rcond=None)
                 coefficients[:, wheel] = solution
             fitted[:, wheel] = basis @ coefficients[:, wheel]
-        return float(np.sum((measured - fitted) ** 2)), coefficients, fitted
+        return float(np.sum((measured[scored] - fitted[scored]) ** 2)), coefficients, fitted
 
 
 # --------------------------------------------------------------------------- the yaw
@@ -683,7 +721,12 @@ class Identified:
         lag = self.lag
         record = self.record
         lines = [
-            f"{record.source}: {lag.windows} windows of T = {record.period_s:g} s",
+            f"{record.source}: {len(lag.measured)} windows of T = {record.period_s:g} s"
+            + (
+                ""
+                if lag.windows == len(lag.measured)
+                else f", {lag.windows} scored (not those after a cycle of over 3x the median work)"
+            ),
             f"  wheel lag: tau = {lag.tau_s * 1e3:.1f} ms +- {lag.tau_std_s * 1e3:.1f} ms, "
             f"input delay {lag.delay_steps} samples, gains {lag.gain[0]:.3f} (left) "
             f"{lag.gain[1]:.3f} (right)",

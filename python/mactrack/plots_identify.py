@@ -95,8 +95,18 @@ def identify_figure(result: Identified, axes: Sequence[Axes] | None = None) -> F
     right_ax.set_xlabel("time [s]")
     middle = windows.mean(axis=1) - origin
     residual = lag.measured - lag.fitted
-    residual_ax.plot(middle, residual[:, 0], ".", ms=3, color="C0", label="left")
-    residual_ax.plot(middle, residual[:, 1], ".", ms=3, color="C1", label="right")
+    scored = lag.scored
+    residual_ax.plot(middle[scored], residual[scored, 0], ".", ms=3, color="C0", label="left")
+    residual_ax.plot(middle[scored], residual[scored, 1], ".", ms=3, color="C1", label="right")
+    if not scored.all():
+        residual_ax.plot(
+            np.repeat(middle[~scored], 2),
+            residual[~scored].ravel(),
+            "x",
+            ms=3,
+            color="0.6",
+            label="not scored (after a cycle of over 3x the median work)",
+        )
     residual_ax.axvspan(low - origin, high - origin, color="0.9", label="the stretch above")
     residual_ax.axhline(0.0, color="0.3", lw=0.8)
     residual_ax.set_xlabel("time [s]")

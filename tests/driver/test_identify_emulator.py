@@ -14,7 +14,7 @@ from imaging import assert_real_png
 from pty_support import mactrack_cli
 
 from mactrack import load_config
-from mactrack.emulator import EmulatorSpec, PtyServer, RobotSpec
+from mactrack.emulator import EmulatorSpec, FaultSpec, PtyServer, RobotSpec
 
 Emulator = Callable[..., PtyServer]
 
@@ -26,12 +26,27 @@ def finish(process: subprocess.Popen[str]) -> tuple[int, str, str]:
     return process.returncode, stdout, stderr
 
 
-@pytest.mark.parametrize("motor_time_constant_s", [RobotSpec().motor_time_constant_s, 0.08])
+@pytest.mark.parametrize(
+    ("motor_time_constant_s", "drop_fraction"),
+    [
+        (RobotSpec().motor_time_constant_s, 0.0),
+        # one reply in 20 lost: their cycles resend a request and their work times say
+        # nothing of when the command reached the robot
+        (RobotSpec().motor_time_constant_s, 0.05),
+        (0.08, 0.0),
+    ],
+)
 def test_the_emulators_motors_come_out_of_a_runs_log(
-    emulator: Emulator, config: Path, tmp_path: Path, motor_time_constant_s: float
+    emulator: Emulator,
+    config: Path,
+    tmp_path: Path,
+    motor_time_constant_s: float,
+    drop_fraction: float,
 ) -> None:
     spec = EmulatorSpec(
-        robot=RobotSpec(motor_time_constant_s=motor_time_constant_s), start_pose=START_POSE
+        robot=RobotSpec(motor_time_constant_s=motor_time_constant_s),
+        faults=FaultSpec(drop_fraction=drop_fraction),
+        start_pose=START_POSE,
     )
     server = emulator(spec)
     log, bag = tmp_path / "run.csv", tmp_path / "run-bag"
