@@ -13,7 +13,9 @@ What a log holds (docs/identify.md):
   of a simulation), for the yaw shortfall.
 
 The model (docs/identify.md): each wheel speed follows its command with a first-order lag of
-time constant ``tau`` and a gain ``g``, the command acting ``d`` periods after it was sent,
+time constant ``tau`` and a gain ``g``, the command acting ``d`` periods after it was sent
+(on a robot, plus a fitted share of its cycle's work time: the controller's step and the
+link),
 
     omega(t + h) = g u + (omega(t) - g u) exp(-h / tau)    while the command u holds,
 
