@@ -248,3 +248,31 @@ def test_no_yaw_shortfall_without_turning_or_without_a_heading() -> None:
     turning = turning_record(0.8, math.radians(1.0), np.full(600, 0.03))
     blind = WheelRecord(**{**vars(turning), "heading_change_rad": np.full(600, math.nan)})
     assert fit_yaw(blind) is None
+
+
+def test_a_runs_log_gives_its_own_wheels(tmp_path: Path) -> None:
+    """The odometry of a robot with r = 0.08 m and l = 0.42 m (not the defaults) turns back
+    into its wheel speeds with the geometry its commands were made with."""
+    from mactrack.identify import read_record
+    from mactrack.kinematics import body_speeds, wheel_speeds
+
+    rng = np.random.default_rng(5)
+    rows = cycle_rows(50, lambda k: 4.0, lambda k: 5.0)
+    truth = rng.uniform(-8.0, 8.0, size=(50, 2))
+    for row, (left, right) in zip(rows, truth, strict=True):
+        v, w = rng.uniform(-0.5, 0.5), rng.uniform(-2.0, 2.0)
+        left_command, right_command = wheel_speeds(v, w, 0.08, 0.42)
+        v_odom, w_odom = body_speeds(left, right, 0.08, 0.42)
+        row.update(
+            v_m_s=v,
+            w_rad_s=w,
+            left_rad_s=left_command,
+            right_rad_s=right_command,
+            v_odom_m_s=v_odom,
+            w_odom_rad_s=w_odom,
+        )
+    record = read_record(write_log(tmp_path / "run.jsonl", rows))
+    # the first row's odometry has no window of its own
+    assert np.allclose(record.measured, truth[1:], rtol=1e-9, atol=1e-9)
+    assert np.allclose(record.window_s[:, 1] - record.window_s[:, 0], 0.1)
+    assert record.period_s == pytest.approx(0.1)
