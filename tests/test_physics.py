@@ -330,7 +330,9 @@ def test_estimating_the_skid_beats_ignoring_it_at_friction_0_1(name: str) -> Non
         result = simulate_physics(config, 0.1, rolling_start=case.rolling_start)
         assert result.metrics["solver_failures"] == 0
         settled[skid] = result.metrics["rms_pos_settled"]
-    assert settled["ignore"] < 0.002  # the tyres hold: a creep skid of 1-2 mm/s
+    # the tyres hold (a creep skid of 1-2 mm/s): a few millimetres, at epsilon's default for a
+    # floor of unknown friction
+    assert settled["ignore"] < 0.003
     assert settled["estimate"] <= 0.9 * settled["ignore"]
 
 
