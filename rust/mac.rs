@@ -567,7 +567,7 @@ mod tests {
     fn nominal_point_error_shrinks_by_epsilon_each_step() {
         // the seed's law: no lateral correction of H
         let settings = law_settings(ControllerSettings {
-            epsilon: 0.6,
+            epsilon: Some(0.6),
             lateral_time_constant: Some(0.0),
             ..Default::default()
         });

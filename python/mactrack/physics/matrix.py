@@ -24,6 +24,7 @@ from mactrack.config import Config, config_from_dict
 from mactrack.experiments import Job, Run, controller
 from mactrack.paths import path_from_config
 from mactrack.physics.build import RobotBuild
+from mactrack.physics.report import path_demand
 from mactrack.physics.sweep import DEFAULT_FRICTIONS, floor_metrics, floor_simulator
 
 #: Error of H after the settle time beyond which a run has lost the path [m].
@@ -133,6 +134,13 @@ class MatrixCase:
         off = 0.0 if self.rolling_start else REST_HEADING_OFF_DEG
         table["sim"]["start_heading_deg"] = math.degrees(heading) - off
         return config_from_dict(table)
+
+    def grip_share(self) -> float:
+        """The largest acceleration the path asks of C over what the tyres give on this floor:
+        above 1 no controller can hold the path at its own timing."""
+        config = self.config(told=False)
+        demand = path_demand(config).com_acceleration_m_s2
+        return demand / self.variant.build.grip_acceleration(config.robot, self.friction)
 
 
 def matrix_cases(
