@@ -214,15 +214,35 @@ class PathConfig:
     corner_radius: float = _spec(
         0.5, "float", _positive, "a number > 0 [m]", "radius of the arcs that round the corners"
     )
+    timing: str = _spec(
+        "own",
+        "choice:own,traction",
+        None,
+        "",
+        "own: the path's own timing (period, or speed); traction: its geometry run as fast as "
+        "the robot's limits and the floor's grip allow, never faster than its own timing, from "
+        "rest to rest on an open path (mactrack.traction, docs/physics.md)",
+    )
+    grip_share: float = _spec(
+        0.45,
+        "float",
+        lambda share: 0 < share <= 1,
+        "a number with 0 < grip_share <= 1",
+        "timing = traction: the share of robot.friction x g the path may ask of the tyres "
+        "(along and across it together, at H); the default leaves room for a caster that "
+        "carries part of the weight and for the controller's corrections",
+    )
 
 
+#: The keys of the timing, which every path kind uses.
+TIMING_KEYS = ("timing", "grip_share")
 #: The keys each path kind uses (``kind`` aside).
 PATH_KEYS = {
-    "figure8": ("size", "period"),
-    "circle": ("size", "period"),
-    "line": ("speed", "heading_deg"),
-    "waypoints": ("points", "file", "speed", "closed", "tension"),
-    "polyline": ("points", "file", "speed", "corner_radius", "closed"),
+    "figure8": ("size", "period", *TIMING_KEYS),
+    "circle": ("size", "period", *TIMING_KEYS),
+    "line": ("speed", "heading_deg", *TIMING_KEYS),
+    "waypoints": ("points", "file", "speed", "closed", "tension", *TIMING_KEYS),
+    "polyline": ("points", "file", "speed", "corner_radius", "closed", *TIMING_KEYS),
 }
 
 #: What each path kind is (the reference and ``mactrack config --defaults`` print these).

@@ -50,6 +50,12 @@ class ReferencePath(ABC):
         """When the path ends and its reference stands [s]; ``math.inf`` if it never does."""
         return math.inf
 
+    @property
+    def lap_time(self) -> float | None:
+        """The time of one lap of a closed path, or from the start to the end of an open one
+        [s]; None for a path that neither laps nor ends (a line)."""
+        return None
+
     def pose(self, t: ArrayLike) -> FloatArray:
         """``[x_r, y_r, theta_r]``, shape ``(..., 3)`` [m, m, rad]."""
         p = self.position(t)
@@ -75,6 +81,10 @@ class Figure8(ReferencePath):
         self.size = size
         self.rate = 2.0 * math.pi / period
 
+    @property
+    def lap_time(self) -> float:
+        return 2.0 * math.pi / self.rate
+
     def position(self, t: ArrayLike) -> FloatArray:
         s = self.rate * np.asarray(t, dtype=float)
         return np.stack([self.size * np.sin(s), 0.5 * self.size * np.sin(2 * s)], axis=-1)
@@ -96,6 +106,10 @@ class Circle(ReferencePath):
     def __init__(self, radius: float = 2.0, period: float = 40.0) -> None:
         self.radius = radius
         self.rate = 2.0 * math.pi / period
+
+    @property
+    def lap_time(self) -> float:
+        return 2.0 * math.pi / self.rate
 
     def position(self, t: ArrayLike) -> FloatArray:
         s = self.rate * np.asarray(t, dtype=float)
@@ -456,6 +470,22 @@ class SpeedProfile(ABC):
     def acceleration(self, t: FloatArray) -> FloatArray:
         """``d^2 s / dt^2`` [m/s^2]."""
 
+    def time_to(self, s: float) -> float:
+        """When ``s(t)`` first reaches ``s`` [m] (``math.inf``: never); by bisection here."""
+        high = 1.0
+        while float(self.arc_length(np.array(high))) < s:
+            high *= 2.0
+            if high > 1e9:
+                return math.inf
+        low = 0.0
+        for _ in range(80):
+            middle = 0.5 * (low + high)
+            if float(self.arc_length(np.array(middle))) < s:
+                low = middle
+            else:
+                high = middle
+        return high
+
 
 class ConstantSpeed(SpeedProfile):
     """``s(t) = speed t`` [m/s] up to ``length`` [m], then held: the reference stands at the
@@ -481,6 +511,9 @@ class ConstantSpeed(SpeedProfile):
     def acceleration(self, t: FloatArray) -> FloatArray:
         return np.zeros(np.shape(t))
 
+    def time_to(self, s: float) -> float:
+        return s / self.value if s <= self.length else math.inf
+
 
 class CurvePath(ReferencePath):
     """A :class:`Curve` timed by a :class:`SpeedProfile`: ``p_r(t) = p(s(t))``,
@@ -494,6 +527,12 @@ class CurvePath(ReferencePath):
     @property
     def duration(self) -> float:
         return self.timing.duration
+
+    @property
+    def lap_time(self) -> float | None:
+        if not math.isfinite(self.curve.length):
+            return None
+        return self.timing.time_to(self.curve.length)
 
     def position(self, t: ArrayLike) -> FloatArray:
         return self.curve.point(self.timing.arc_length(np.asarray(t, dtype=float)))
@@ -571,7 +610,18 @@ def read_points(path: Path) -> FloatArray:
 
 
 def path_from_config(config: Config) -> ReferencePath:
-    """The reference path of ``[path]`` (a line starts at ``sim.start``)."""
+    """The reference path of ``[path]`` (a line starts at ``sim.start``): in its own timing,
+    or with ``path.timing = "traction"`` its geometry re-timed by the robot's limits and the
+    floor's grip (:mod:`mactrack.traction`)."""
+    if config.path.timing == "traction":
+        from mactrack.traction import traction_path
+
+        return traction_path(config)
+    return own_path_from_config(config)
+
+
+def own_path_from_config(config: Config) -> ReferencePath:
+    """The reference path of ``[path]`` in its own timing (``path.timing = "own"``)."""
     path = config.path
     if path.kind == "figure8":
         return Figure8(path.size, path.period)
