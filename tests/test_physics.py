@@ -15,8 +15,9 @@ mujoco = pytest.importorskip("mujoco", reason="MuJoCo comes with the physics ext
 
 from imaging import assert_real_png  # noqa: E402
 
+import mactrack.physics  # noqa: E402
 from mactrack.cli import main  # noqa: E402
-from mactrack.config import Config, config_from_dict  # noqa: E402
+from mactrack.config import Config, config_from_dict, load_config  # noqa: E402
 from mactrack.errors import ConfigError  # noqa: E402
 from mactrack.metrics import METRIC_KEYS  # noqa: E402
 from mactrack.paths import path_from_config  # noqa: E402
@@ -403,3 +404,22 @@ def test_command_rejects_a_bad_case_and_a_start_the_cases_fix(
         main(["physics", "--case", "fig8-rest", "--config", "x.toml"])
     assert exit_info.value.code == 2
     assert "--config" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- traction timing
+
+
+def test_the_fast_figure_eight_timed_by_the_traction_holds_on_friction_0_05() -> None:
+    """fig8-fast-flying slides off a floor of friction 0.05 in its own timing (docs/physics.md);
+    re-timed by the traction for that floor (``path.timing = "traction"``, ``robot.friction =
+    0.05``) it keeps within grip_share of the grip and MAC follows it to within 10 mm across."""
+    config = load_config(Path(mactrack.physics.__file__).with_name("fig8-fast-traction.toml"))
+    assert config.path.timing == "traction" and config.robot.friction == 0.05
+    own = PHYSICS_CASES["fig8-fast-flying"].config()
+    assert (config.path.size, config.path.period) == (own.path.size, own.path.period)
+    result = simulate_physics(config, 0.05, rolling_start=True)
+    metrics = result.metrics
+    assert metrics["solver_failures"] == 0
+    assert metrics["rms_cross_track_settled"] <= 0.010
+    # slower than the 24 s it asks for, but not by much
+    assert 24.0 < metrics["lap_time"] < 32.0

@@ -224,13 +224,14 @@ class PathConfig:
         "rest to rest on an open path (mactrack.traction, docs/physics.md)",
     )
     grip_share: float = _spec(
-        0.45,
+        0.35,
         "float",
         lambda share: 0 < share <= 1,
         "a number with 0 < grip_share <= 1",
-        "timing = traction: the share of robot.friction x g the path may ask of the tyres "
-        "(along and across it together, at H); the default leaves room for a caster that "
-        "carries part of the weight and for the controller's corrections",
+        "timing = traction: the share of robot.friction x g [m/s^2] the path may ask for at H, "
+        "along and across it together; the default leaves room for a caster that carries part "
+        "of the weight, the wheel forces that turn a centre of mass ahead of the axle, and the "
+        "controller's corrections (docs/physics.md)",
     )
 
 

@@ -28,6 +28,7 @@ METRIC_KEYS = (
     "p95_pos_settled",
     "rms_heading_settled",
     "rms_cross_track_settled",
+    "lap_time",
     "control_effort",
     "rms_dw",
     "saturated_fraction",
@@ -67,12 +68,14 @@ def compute_metrics(
     v_max: float,
     w_max: float,
     wheel_limit: tuple[float, float, float] | None = None,
+    lap_time: float | None = None,
 ) -> Metrics:
     """The metrics of one run.
 
     ``t``, ``state`` and ``reference`` hold the samples ``k = 0 .. N``; ``control``,
     ``status`` and ``step_time_us`` the ``N`` commands. ``wheel_limit`` is
-    ``(wheel_radius, axle_length, wheel_speed_max)`` when the robot has one.
+    ``(wheel_radius, axle_length, wheel_speed_max)`` when the robot has one. ``lap_time``
+    [s] is the reference's (:attr:`mactrack.paths.ReferencePath.lap_time`), reported as is.
     """
     errors = tracking_errors(state, reference)
     settled = t >= settle_time
@@ -93,6 +96,7 @@ def compute_metrics(
         "p95_pos_settled": float(np.percentile(position[settled], 95)),
         "rms_heading_settled": _rms(errors["heading"][settled]),
         "rms_cross_track_settled": _rms(errors["cross_track"][settled]),
+        "lap_time": lap_time,
         "control_effort": float(np.sum(v**2 + w**2) * period),
         "rms_dw": _rms(dw) if len(dw) else 0.0,
         "saturated_fraction": float(np.mean(saturated)),

@@ -283,7 +283,7 @@ class SplineCurve(Curve):
     through a corner point must leave the polygon near it; through the corners of a 4 x 3 m
     box the default tension halves the bulge of the plain spline (0.40 against 0.76 m, open)
     for turns of up to 3 1/m at the corners. Arc length is tabulated densely and inverted by
-    cubic Hermite interpolation.
+    cubic Hermite interpolation, the points among its nodes.
     """
 
     def __init__(
@@ -304,7 +304,11 @@ class SplineCurve(Curve):
         self._m = np.vstack([tangents, tangents[:1]]) if closed else tangents
         pieces = len(self._h)
         samples = max(16, min(samples_per_piece, 400_000 // pieces))
-        u = np.linspace(0.0, self._u[-1], samples * pieces + 1)
+        # the points are nodes of the table: the second derivative jumps there
+        u = np.concatenate(
+            [np.linspace(self._u[i], self._u[i + 1], samples + 1)[:-1] for i in range(pieces)]
+            + [self._u[-1:]]
+        )
         rate = np.linalg.norm(self._derivative(u, 1), axis=1)
         middle = np.linalg.norm(self._derivative(0.5 * (u[1:] + u[:-1]), 1), axis=1)
         # arc length by Simpson's rule on each interval

@@ -66,12 +66,15 @@ def _plain(value: Any) -> str:
 
 def console_line(row: Row) -> str:
     """One line of a run: case, controller, the parameters it varies, the settled error, the
-    saturation, ``rms_dw``, solver failures, the controller's step time and the run's time."""
+    reference's lap time (when it has one), the saturation, ``rms_dw``, solver failures, the
+    controller's step time and the run's time."""
     varied = parameter_text(row.get("parameters", {}))
+    lap = row.get("lap_time")
     return (
         f"{row['case']:16s} {row['controller']:18s} {varied + '  ' if varied else ''}"
         f"rms_pos_settled {float(row['rms_pos_settled']) * 1e3:10.4f} mm"
         f"  max {float(row['max_pos_settled']) * 1e3:10.3f} mm"
+        f"{'' if lap is None else f'  lap {float(lap):7.2f} s'}"
         f"  saturated {float(row['saturated_fraction']) * 100:5.1f} %"
         f"  rms_dw {float(row['rms_dw']):8.3g} rad/s^2"
         f"  failures {row['solver_failures']}"

@@ -184,6 +184,7 @@ def run_metrics(result: SimResult) -> Metrics:
         v_max=robot.v_max,
         w_max=robot.w_max,
         wheel_limit=wheel,
+        lap_time=path_from_config(config).lap_time,
     )
 
 

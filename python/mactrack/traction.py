@@ -59,8 +59,6 @@ GRAVITY_M_S2 = 9.81
 #: indoor floor under rubber tyres (dry concrete gives 0.6-0.8), so a robot that was not told
 #: its floor slows down rather than slides.
 DEFAULT_FRICTION = 0.3
-#: The share of ``mu g`` the profile uses by default (``[path] grip_share``).
-DEFAULT_GRIP_SHARE = 0.45
 #: The largest grid step along the curve [m].
 STEP_M = 0.005
 #: The fewest grid steps on a curve (or a lap).
@@ -72,6 +70,12 @@ MAX_STEPS = 200_000
 MARGIN = 1e-3
 #: Passes of the repair step at most (see the module docs).
 MAX_REPAIRS = 60
+#: Points of each grid step (its ends included) where the curvature and its rate are taken.
+SUBSAMPLES = 6
+#: The relative change of the curvature over a grid step above which the step is split.
+CURVATURE_CHANGE = 0.005
+#: A step of the first grid is split into this many at most.
+MAX_SPLIT = 64
 
 
 @dataclass(frozen=True)
@@ -165,7 +169,7 @@ class TractionSpeed(SpeedProfile):
         laps = 0.0
         if self.closed:
             laps, s = divmod(s, self.length)
-        elif s >= self.length:
+        elif s > self.length:
             return self.lap_time + (s - self.length) / self.v[-1] if self.endless else math.inf
         i = int(np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, len(self.a) - 1))
         along = s - self.s[i]
@@ -241,16 +245,14 @@ def traction_profile(
         length = top**2 / (2.0 * slowest * (1.0 - MARGIN)) + 1.0
     else:
         length = curve.length
-    steps = int(min(max(math.ceil(length / STEP_M), MIN_STEPS), MAX_STEPS))
-    s = np.linspace(0.0, length, steps + 1)
-    h = length / steps
-    mid = 0.5 * (s[1:] + s[:-1])
-    kappa = curve.curvature(s)
-    kappa_mid = curve.curvature(mid)
-    # the largest |kappa| of each step, both sides of a jump at its ends included
-    bend = np.maximum(np.maximum(np.abs(kappa[:-1]), np.abs(kappa[1:])), np.abs(kappa_mid))
-    rate = _curvature_rate(curve, s, h)  # dkappa/ds at the nodes
-    rate_step = np.maximum(np.abs(rate[:-1]), np.abs(rate[1:]))
+    s = _grid(curve, length)
+    h = np.diff(s)
+    # the curvature and its rate at SUBSAMPLES points of each step, its ends included (so
+    # both sides of a jump at a node count for the steps either side)
+    at = s[:-1, None] + np.linspace(0.0, 1.0, SUBSAMPLES)[None, :] * h[:, None]
+    kappa = curve.curvature(at.ravel()).reshape(at.shape)
+    rate = _curvature_rate(curve, at, h)
+    bend = np.max(np.abs(kappa), axis=1)  # the largest |kappa| of each step
 
     # the speed limit of each step, then of each node (the smaller of its two steps)
     own = _cap_values(cap, cap_at, s, closed, length)
@@ -263,11 +265,11 @@ def traction_profile(
             step_cap = np.minimum(step_cap, rim / (1.0 + 0.5 * limits.axle_length_m * bend))
         grip = limits.grip_m_s2 * (1.0 - MARGIN)
         step_cap = np.minimum(step_cap, np.sqrt(grip / bend))
-        yaw = limits.angular_accel_max_rad_s2
-        if yaw is not None:
-            yaw *= 1.0 - MARGIN
-            step_cap = np.minimum(step_cap, np.sqrt(yaw / rate_step))
-    node_cap = np.minimum(np.concatenate([step_cap, [np.inf]]), np.concatenate([[np.inf], step_cap]))
+    if limits.angular_accel_max_rad_s2 is not None:
+        step_cap = _yaw_caps(step_cap, bend, kappa, rate, limits)
+    node_cap = np.minimum(
+        np.concatenate([step_cap, [np.inf]]), np.concatenate([[np.inf], step_cap])
+    )
     if closed:
         node_cap[0] = node_cap[-1] = min(node_cap[0], node_cap[-1])
     if limits.angular_accel_max_rad_s2 is not None:
@@ -291,6 +293,28 @@ def traction_profile(
         if closed:
             node_cap[0] = node_cap[-1] = min(node_cap[0], node_cap[-1])
     return TractionSpeed(s, v, closed=closed, endless=endless)
+
+
+def _grid(curve: Curve, length: float) -> FloatArray:
+    """The nodes of the profile on ``[0, length]``: steps of at most :data:`STEP_M` (at least
+    :data:`MIN_STEPS` of them), each split further where the curvature changes by more than
+    :data:`CURVATURE_CHANGE` of itself within it (plus 0.2 1/m, so nearly straight stretches
+    keep their steps), so that a step's largest curvature is its curvature."""
+    steps = int(min(max(math.ceil(length / STEP_M), MIN_STEPS), MAX_STEPS))
+    s = np.linspace(0.0, length, steps + 1)
+    h = np.diff(s)
+    at = s[:-1, None] + np.linspace(0.0, 1.0, SUBSAMPLES)[None, :] * h[:, None]
+    kappa = curve.curvature(at.ravel()).reshape(at.shape)
+    change = np.max(kappa, axis=1) - np.min(kappa, axis=1)
+    scale = CURVATURE_CHANGE * (np.max(np.abs(kappa), axis=1) + 0.2)
+    parts = np.clip(np.ceil(change / scale), 1, MAX_SPLIT).astype(int)
+    if isinstance(curve, LineArcCurve) or np.all(parts == 1):
+        return s  # lines and arcs: constant curvature between the jumps
+    budget = MAX_STEPS / max(int(np.sum(parts)), 1)
+    if budget < 1.0:
+        parts = np.maximum(1, np.floor(parts * budget)).astype(int)
+    pieces = [s[i] + h[i] * np.arange(parts[i]) / parts[i] for i in range(len(h))]
+    return np.concatenate([*pieces, s[-1:]])
 
 
 def _number_cap(cap: float | FloatArray | None) -> float:
@@ -318,15 +342,16 @@ def _cap_values(
     return np.interp(s, at, values)
 
 
-def _curvature_rate(curve: Curve, s: FloatArray, h: float) -> FloatArray:
-    """``dkappa/ds`` at the nodes ``s``: zero on lines and arcs (their jumps are
-    :func:`_jump_caps`'), else by central differences of ``kappa`` over half a step."""
+def _curvature_rate(curve: Curve, at: FloatArray, h: FloatArray) -> FloatArray:
+    """``dkappa/ds`` at the arc lengths ``at``: zero on lines and arcs (their jumps are
+    :func:`_jump_caps`'), else by central differences of ``kappa`` over a tenth of a step."""
     if isinstance(curve, LineArcCurve):
-        return np.zeros(len(s))
-    lo, hi = s - 0.25 * h, s + 0.25 * h
+        return np.zeros(at.shape)
+    lo, hi = at - 0.05 * h[:, None], at + 0.05 * h[:, None]
     if not curve.closed:
-        lo, hi = np.maximum(lo, 0.0), np.minimum(hi, s[-1])
-    return np.asarray((curve.curvature(hi) - curve.curvature(lo)) / (hi - lo), dtype=float)
+        lo, hi = np.maximum(lo, 0.0), np.minimum(hi, curve.length)
+    rate = (curve.curvature(hi.ravel()) - curve.curvature(lo.ravel())) / (hi - lo).ravel()
+    return np.asarray(rate, dtype=float).reshape(at.shape)
 
 
 def _jump_caps(curve: Curve, s: FloatArray, limits: TractionLimits, closed: bool) -> FloatArray:
@@ -346,7 +371,7 @@ def _jump_caps(curve: Curve, s: FloatArray, limits: TractionLimits, closed: bool
             continue
         speed = limits.angular_accel_max_rad_s2 * (1.0 - MARGIN) * period / jump
         at = float(offsets[j])
-        reach = speed * period * 1.05 + 2.0 * (s[1] - s[0])
+        reach = speed * period * 1.05 + 2.0 * float(np.max(np.diff(s)))
         near = np.abs(s - at) <= reach
         if closed:
             near |= np.abs(s - at - curve.length) <= reach
@@ -355,35 +380,101 @@ def _jump_caps(curve: Curve, s: FloatArray, limits: TractionLimits, closed: bool
     return caps
 
 
+def _yaw_caps(
+    step_cap: FloatArray,
+    bend: FloatArray,
+    kappa: FloatArray,
+    rate: FloatArray,
+    limits: TractionLimits,
+) -> FloatArray:
+    """The largest speed of each step (up to ``step_cap``) at which some tangential
+    acceleration keeps both the friction ellipse (and ``accel_max``) and
+    ``|a kappa + v^2 dkappa/ds| <= angular_accel_max`` at each of the step's points, by
+    bisection (a faster step has less grip to spare and a larger ``v^2 dkappa/ds``)."""
+    assert limits.angular_accel_max_rad_s2 is not None
+    yaw = limits.angular_accel_max_rad_s2 * (1.0 - MARGIN)
+    grip = limits.grip_m_s2 * (1.0 - MARGIN)
+    curved = np.abs(kappa) >= 1e-9
+    safe_kappa = np.where(curved, kappa, 1.0)
+
+    def feasible(v: FloatArray) -> NDArray[np.bool_]:
+        v2 = (v * v)[:, None]
+        most = np.sqrt(np.maximum(grip**2 - (v * v * bend) ** 2, 0.0))
+        if limits.accel_max_m_s2 is not None:
+            most = np.minimum(most, limits.accel_max_m_s2 * (1.0 - MARGIN))
+        first = (-yaw - v2 * rate) / safe_kappa
+        second = (yaw - v2 * rate) / safe_kappa
+        lowest = np.where(curved, np.minimum(first, second), -np.inf)
+        highest = np.where(curved, np.maximum(first, second), np.inf)
+        straight_ok = np.all(~curved | True, axis=1) & np.all(
+            curved | (v2 * np.abs(rate) <= yaw), axis=1
+        )
+        low = np.maximum(np.max(lowest, axis=1), -most)
+        high = np.minimum(np.min(highest, axis=1), most)
+        return np.asarray(straight_ok & (low <= high))
+
+    top = np.where(np.isfinite(step_cap), step_cap, limits.v_max_m_s)
+    ok = feasible(top)
+    low = np.zeros_like(top)
+    high = top.copy()
+    for _ in range(50):
+        middle = 0.5 * (low + high)
+        good = feasible(middle)
+        low = np.where(good, middle, low)
+        high = np.where(good, high, middle)
+    return np.asarray(np.where(ok, step_cap, low), dtype=float)
+
+
 def _accel_bounds(
-    v: float,
+    slow: float,
+    fast: float,
     bend: float,
-    kappa: float,
-    rate: float,
+    yaw_terms: tuple[list[float], list[float]] | None,
     limits: TractionLimits,
 ) -> tuple[float, float]:
-    """The tangential accelerations ``(lowest, highest)`` [m/s^2] at speed ``v`` on a step of
-    largest curvature ``bend``, with the node's signed ``kappa`` and ``dkappa/ds``."""
+    """The tangential accelerations ``(lowest, highest)`` [m/s^2] a step allows when its speed
+    stays within ``[slow, fast]`` [m/s]: the friction ellipse at ``fast`` on the step's largest
+    curvature ``bend``, ``accel_max``, and, with ``yaw_terms`` (:func:`_yaw_terms`),
+    ``|a kappa + v^2 dkappa/ds| <= angular_accel_max`` at each of the step's points (linear in
+    ``v^2``: both ends of the speeds suffice)."""
     grip = limits.grip_m_s2 * (1.0 - MARGIN)
-    room = grip**2 - (v * v * bend) ** 2
+    room = grip * grip - (fast * fast * bend) ** 2
     most = math.sqrt(room) if room > 0 else 0.0
     if limits.accel_max_m_s2 is not None:
         most = min(most, limits.accel_max_m_s2 * (1.0 - MARGIN))
     lowest, highest = -most, most
-    yaw = limits.angular_accel_max_rad_s2
-    if yaw is not None and abs(kappa) > 1e-12:
-        yaw *= 1.0 - MARGIN
-        # |a kappa + v^2 rate| <= yaw
-        first = (-yaw - v * v * rate) / kappa
-        second = (yaw - v * v * rate) / kappa
-        lowest = max(lowest, min(first, second))
-        highest = min(highest, max(first, second))
-    return min(lowest, 0.0), max(highest, 0.0)
+    if yaw_terms is not None:
+        # a kappa + v^2 rate in [-yaw, yaw]: a in [-p - v^2 q, p - v^2 q], p = yaw / |kappa|,
+        # q = rate / kappa
+        reach, shift = yaw_terms
+        for x in (slow * slow, fast * fast):
+            for p_j, q_j in zip(reach, shift, strict=True):
+                centre = -x * q_j
+                if centre - p_j > lowest:
+                    lowest = centre - p_j
+                if centre + p_j < highest:
+                    highest = centre + p_j
+    return lowest, highest
+
+
+def _yaw_terms(
+    kappa: FloatArray, rate: FloatArray, limits: TractionLimits
+) -> list[tuple[list[float], list[float]] | None]:
+    """For each step, ``(yaw / |kappa|, rate / kappa)`` at its curved points (see
+    :func:`_accel_bounds`), or None without a yaw-acceleration limit."""
+    if limits.angular_accel_max_rad_s2 is None:
+        return [None] * len(kappa)
+    yaw = limits.angular_accel_max_rad_s2 * (1.0 - MARGIN)
+    terms: list[tuple[list[float], list[float]] | None] = []
+    for k_row, r_row in zip(kappa.tolist(), rate.tolist(), strict=True):
+        curved = [(k, r) for k, r in zip(k_row, r_row, strict=True) if abs(k) >= 1e-9]
+        terms.append(([yaw / abs(k) for k, _ in curved], [r / k for k, r in curved]))
+    return terms
 
 
 def _passes(
     cap: FloatArray,
-    h: float,
+    h: FloatArray,
     bend: FloatArray,
     kappa: FloatArray,
     rate: FloatArray,
@@ -401,28 +492,30 @@ def _passes(
     step_of = np.minimum(order[:-1], order[1:])
     step_of = np.where(np.abs(np.diff(order)) == 1, step_of, n - 2).tolist()
     c = cap[order].tolist()
-    k = kappa[order].tolist()
-    r = rate[order].tolist()
+    steps = h.tolist()
     bends = bend.tolist()
+    terms = _yaw_terms(kappa, rate, limits)
     forward = list(c)
     for i in range(len(order) - 1):
-        b_step = bends[step_of[i]]
+        j = step_of[i]
         v0 = forward[i]
-        most = _accel_bounds(v0, b_step, k[i], r[i], limits)[1]
-        v1 = math.sqrt(v0 * v0 + 2.0 * most * h)
-        # the step's highest speed is its end's: take the acceleration allowed there too
-        most = min(most, _accel_bounds(v1, b_step, k[i + 1], r[i + 1], limits)[1])
-        v1 = math.sqrt(v0 * v0 + 2.0 * most * h)
-        forward[i + 1] = min(c[i + 1], v1)
+        most = _accel_bounds(v0, v0, bends[j], terms[j], limits)[1]
+        v1 = min(c[i + 1], math.sqrt(max(v0 * v0 + 2.0 * most * steps[j], 0.0)))
+        # the speeds within the step: take their bounds too
+        slow, fast = min(v0, v1), max(v0, v1)
+        most = min(most, _accel_bounds(slow, fast, bends[j], terms[j], limits)[1])
+        v1 = min(v1, math.sqrt(max(v0 * v0 + 2.0 * most * steps[j], 0.0)))
+        forward[i + 1] = v1
     backward = list(forward)
     for i in range(len(order) - 2, -1, -1):
-        b_step = bends[step_of[i]]
+        j = step_of[i]
         v1 = backward[i + 1]
-        least = _accel_bounds(v1, b_step, k[i + 1], r[i + 1], limits)[0]
-        v0 = math.sqrt(v1 * v1 - 2.0 * least * h)
-        least = max(least, _accel_bounds(v0, b_step, k[i], r[i], limits)[0])
-        v0 = math.sqrt(v1 * v1 - 2.0 * least * h)
-        backward[i] = min(backward[i], v0)
+        least = _accel_bounds(v1, v1, bends[j], terms[j], limits)[0]
+        v0 = min(backward[i], math.sqrt(max(v1 * v1 - 2.0 * least * steps[j], 0.0)))
+        slow, fast = min(v0, v1), max(v0, v1)
+        least = max(least, _accel_bounds(slow, fast, bends[j], terms[j], limits)[0])
+        v0 = min(v0, math.sqrt(max(v1 * v1 - 2.0 * least * steps[j], 0.0)))
+        backward[i] = v0
     v = np.empty(n)
     v[order] = backward
     if closed:
@@ -432,15 +525,15 @@ def _passes(
 
 def _excess(
     v: FloatArray,
-    h: float,
+    h: FloatArray,
     bend: FloatArray,
     kappa: FloatArray,
     rate: FloatArray,
     limits: TractionLimits,
 ) -> FloatArray:
     """For each step, its largest demand over its limit among the acceleration limits
-    (1: at a limit): the friction ellipse at the step's highest speed, ``accel_max``, and the
-    yaw acceleration at both its ends."""
+    (1: at a limit): the friction ellipse at the step's top speed, ``accel_max``, and the yaw
+    acceleration at its points and both its end speeds."""
     a = (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * h)
     top = np.maximum(v[1:], v[:-1])
     excess = np.hypot(a, top**2 * bend) / limits.grip_m_s2
@@ -448,11 +541,9 @@ def _excess(
         excess = np.maximum(excess, np.abs(a) / limits.accel_max_m_s2)
     yaw = limits.angular_accel_max_rad_s2
     if yaw is not None:
-        for end in (0, 1):
-            k = kappa[end : len(kappa) - 1 + end]
-            r = rate[end : len(rate) - 1 + end]
-            speed = v[end : len(v) - 1 + end]
-            excess = np.maximum(excess, np.abs(a * k + speed**2 * r) / yaw)
+        for speed in (v[:-1], v[1:]):
+            demand = np.abs(a[:, None] * kappa + (speed**2)[:, None] * rate)
+            excess = np.maximum(excess, np.max(demand, axis=1) / yaw)
     return np.asarray(excess, dtype=float)
 
 

@@ -37,11 +37,13 @@ DEMAND_STEP_S = 0.01
 
 @dataclass(frozen=True)
 class PathDemand:
-    """The largest reference speeds and acceleration of C over a run."""
+    """The largest reference speeds and acceleration of C over a run, and the lap time."""
 
     speed_m_s: float
     turn_rate_rad_s: float
     com_acceleration_m_s2: float
+    #: The reference's :attr:`~mactrack.paths.ReferencePath.lap_time` [s] (None: a line).
+    lap_time_s: float | None = None
 
 
 def path_demand(config: Config) -> PathDemand:
@@ -61,14 +63,15 @@ def path_demand(config: Config) -> PathDemand:
         speed_m_s=float(np.max(np.abs(speeds[:, 0]))),
         turn_rate_rad_s=float(np.max(np.abs(w))),
         com_acceleration_m_s2=float(np.max(np.hypot(a_com[:, 0], a_com[:, 1]))),
+        lap_time_s=path.lap_time,
     )
 
 
 def physics_table(runs: Sequence[Run]) -> str:
-    """One Markdown section per case: what its path asks for, then a row per run with
-    ``rms_pos_settled``, its ratio to ``mac-ignore`` on the same friction, the largest errors,
-    the saturation and ``rms_dw``, the measured skid (seed eq. 5) and the speed against real
-    time."""
+    """One Markdown section per case: what its path asks for and its lap time, then a row per
+    run with ``rms_pos_settled``, its ratio to ``mac-ignore`` on the same friction,
+    ``rms_cross_track_settled``, the largest errors, the saturation and ``rms_dw``, the
+    measured skid (seed eq. 5) and the speed against real time."""
     cases = dict.fromkeys(run.row["case"] for run in runs)
     return "\n\n".join(_case_table([r for r in runs if r.row["case"] == c]) for c in cases) + "\n"
 
@@ -93,6 +96,10 @@ def _case_table(runs: Sequence[Run]) -> str:
         CONTROLLER,
         RMS_SETTLED,
         Column("/ mac-ignore", ratio),
+        Column(
+            "rms cross-track settled [mm]",
+            lambda row: significant(float(row["rms_cross_track_settled"]) * 1e3),
+        ),
         MAX_SETTLED,
         MAX_POS,
         SATURATED,
@@ -101,10 +108,12 @@ def _case_table(runs: Sequence[Run]) -> str:
         Column("max abs eta [mm/s]", lambda row: significant(row["max_abs_eta"] * 1e3)),
         Column("x real time", lambda row: f"{row['realtime_factor']:.0f}"),
     )
+    lap = "" if demand.lap_time_s is None else f"; a lap takes {demand.lap_time_s:.2f} s"
+    timing = " (timed by the traction)" if config.path.timing == "traction" else ""
     head = (
         f"**{runs[0].row['case']}**: the path asks for up to {demand.speed_m_s:.2f} m/s, "
         f"{demand.turn_rate_rad_s:.2f} rad/s and {demand.com_acceleration_m_s2:.2f} m/s^2 "
-        f"at C; start at {config.sim.start_heading_deg:g} deg, "
+        f"at C{lap}{timing}; start at {config.sim.start_heading_deg:g} deg, "
         f"settle_time {config.metrics.settle_time:g} s."
     )
     return f"{head}\n\n{markdown_table([run.row for run in runs], columns)}"
