@@ -9,9 +9,10 @@ reference speeds ``[v_r, w_r]`` from them (docs/scenarios.md):
 The figure-eight and the circle are timed curves of their own. The paths people draw are a
 geometric :class:`Curve` parameterized by its arc length ``s`` [m] (a line, a spline through
 points, lines and arcs) timed by a separate :class:`SpeedProfile` ``s(t)``, joined by
-:class:`CurvePath`; today the timing is :class:`ConstantSpeed`, and another profile (one that
-slows for the curvature, say) replaces it without touching the curves. An open path ends: its
-reference then holds the last pose, at speed 0.
+:class:`CurvePath`; the timing is :class:`ConstantSpeed`, or with ``path.timing =
+"traction"`` the profile of :mod:`mactrack.traction`, which slows for the curvature and the
+grip (the figure-eight and the circle are then re-timed on their geometry too), without
+touching the curves. An open path ends: its reference then holds the last pose, at speed 0.
 """
 
 from __future__ import annotations

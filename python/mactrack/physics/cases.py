@@ -4,6 +4,9 @@ read by :func:`mactrack.config.load_config` like the scenarios) with the way the
 - ``fig8-flying``: the standard figure-eight, on the path and at its speeds from ``t = 0``;
 - ``fig8-fast-flying``: the same on a 24 s lap, where the skid is 2.7 times larger;
 - ``fig8-rest``: the standard figure-eight from the seed's start, at rest and 15 deg off.
+
+Beside them, not run by default: ``fig8-fast-traction.toml``, the 24 s figure-eight timed by
+the traction for friction 0.05 (``mactrack physics --config`` it, docs/physics.md).
 """
 
 from __future__ import annotations
