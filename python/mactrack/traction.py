@@ -23,10 +23,14 @@ let the robot reach (forward) and, from the end, the largest speed from which it
 brake in time (backward); the profile is the smaller of the two. Between nodes the tangential
 acceleration is constant (``v^2`` linear in ``s``), so the time of a step is exactly
 ``2 ds / (v_i + v_(i+1))`` and ``s(t)``, ``v(t)``, ``a_t(t)`` follow in closed form. An open
-path starts and ends at rest; a closed one is periodic, the same on every lap. What the
-discretisation leaves over a limit (the curvature and speed vary inside a grid step) is
-removed by lowering the speed there and passing again, so the profile keeps every limit to
-the rounding of the arithmetic, with :data:`MARGIN` of room on the acceleration limits.
+path starts and ends at rest; a closed one is periodic, the same on every lap. The grid's
+steps are :data:`STEP_M` long, split where the curvature changes fast, and each step takes the
+largest curvature and the curvature rates of :data:`SUBSAMPLES` points along it. With a yaw
+acceleration limit a step is no faster than a speed at which some tangential acceleration
+keeps both the friction ellipse and the yaw limit (the pointwise limit), and the passes keep
+``a_t`` inside the interval the yaw limit leaves. What the discretisation still leaves over an
+acceleration limit is removed by lowering the speed there and passing again (at most
+:data:`MAX_REPAIRS` times); the profile leaves :data:`MARGIN` of room on those limits.
 """
 
 from __future__ import annotations
