@@ -115,13 +115,15 @@ def curves(draw: st.DrawFn) -> SplineCurve:
     if np.any(steps < 0.5):
         points = points + np.arange(count)[:, None] * np.array([0.6, 0.0])
     tension = draw(reals(0.0, 5.0))
-    curve = SplineCurve(points, closed=draw(st.booleans()), tension=tension)
     # a path a robot is given: no radius below 10 cm and no reversal (random points can make
-    # a near-cusp, or a spline that runs back along a line)
-    s = np.linspace(0.0, curve.length, 20_001)
-    assume(np.max(np.abs(curve.curvature(s))) < 10.0)
-    turns = np.diff(curve.heading(s))
-    assume(np.max(np.abs(np.angle(np.exp(1j * turns)))) < 0.1)
+    # a cusp, or a spline that runs back along a line, whose arc length has no inverse)
+    with np.errstate(all="ignore"):
+        curve = SplineCurve(points, closed=draw(st.booleans()), tension=tension)
+        s = np.linspace(0.0, curve.length, 20_001)
+        bend = np.abs(curve.curvature(s))
+        turns = np.angle(np.exp(1j * np.diff(curve.heading(s))))
+    assume(bool(np.all(np.isfinite(bend))) and np.max(bend) < 10.0)
+    assume(np.max(np.abs(turns)) < 0.1)
     return curve
 
 
