@@ -19,6 +19,17 @@ LITERAL = {
     "skid_rate": "hold",
 }
 POINT = {**LITERAL, "output": "point", "prediction": "measured"}
+#: The default controller told eta: the point output, the tracking form, the crab angle and eta
+#: extrapolated, on the scenario's own configuration, so epsilon takes its default (0.68 on a
+#: floor of unknown friction) instead of the seed-literal variant's 0.5.
+DEFAULT_TOLD = {
+    **POINT,
+    "reference": "tracking",
+    "crab": True,
+    "skid_rate": "extrapolate",
+}
+#: Rows changed from the scenario's configuration instead of the seed-literal variant's.
+FROM_DEFAULT = {"**+ `epsilon` at its default, 0.68 (the default told)**", "+ lateral correction"}
 
 #: (row label, changes to [controller] from the seed-literal variant)
 ROWS = (
@@ -36,18 +47,13 @@ ROWS = (
         {**POINT, "reference": "tracking", "crab": True},
     ),
     (
-        "**point C output, tracking form, crab, eta extrapolated (default told)**",
+        "point C output, tracking form, crab, eta extrapolated",
         {**POINT, "reference": "tracking", "crab": True, "skid_rate": "extrapolate"},
     ),
+    ("**+ `epsilon` at its default, 0.68 (the default told)**", DEFAULT_TOLD),
     (
-        "+ lateral correction of H, `lateral_time_constant = 1.5 T` (default estimating)",
-        {
-            **POINT,
-            "reference": "tracking",
-            "crab": True,
-            "skid_rate": "extrapolate",
-            "lateral_time_constant": 0.15,
-        },
+        "+ lateral correction of H, `lateral_time_constant = 1.5 T` (as the default estimating)",
+        {**DEFAULT_TOLD, "lateral_time_constant": 0.15},
     ),
 )
 
@@ -63,7 +69,9 @@ def main() -> None:
     for label, changes in ROWS:
         cells = []
         for scenario in ("fig8-noslip", "fig8-skid"):
-            config = variant_config(scenario_config(scenario), "mac-pose-literal")
+            config = scenario_config(scenario)
+            if not any(label.startswith(start) for start in FROM_DEFAULT):
+                config = variant_config(config, "mac-pose-literal")
             m = simulate(config.with_changes({"controller": changes})).metrics
             cells.append(f"{_mm(m['rms_pos_settled'])} / {_mm(m['max_pos_settled'])}")
         print(f"| {label} | {cells[0]} | {cells[1]} |")
