@@ -60,7 +60,7 @@ ROWS = (
 
 def _mm(metres: float) -> str:
     millimetres = metres * 1e3
-    return f"{millimetres:.0f}" if millimetres >= 1000 else f"{millimetres:.3g}"
+    return f"{millimetres:.0f}" if millimetres >= 100 else f"{millimetres:#.3g}"
 
 
 def main() -> None:
