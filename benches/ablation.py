@@ -7,6 +7,8 @@ and fig8-skid (rms / max of the settled position error of H).
 
 from __future__ import annotations
 
+from typing import Any
+
 from mactrack import scenario_config, simulate
 from mactrack.variants import variant_config
 
@@ -31,8 +33,9 @@ DEFAULT_TOLD = {
 #: Rows changed from the scenario's configuration instead of the seed-literal variant's.
 FROM_DEFAULT = {"**+ `epsilon` at its default, 0.68 (the default told)**", "+ lateral correction"}
 
-#: (row label, changes to [controller] from the seed-literal variant)
-ROWS = (
+#: (row label, changes to [controller] from the seed-literal variant, or from the scenario's
+#: configuration for the rows of FROM_DEFAULT)
+ROWS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("seed-literal: pose, set-point form, open-loop `x_m`, eta held, no crab", {}),
     ("+ tracking form of eq. 21", {"reference": "tracking"}),
     ("+ `x_m` from the measured pose", {"reference": "tracking", "prediction": "measured"}),
