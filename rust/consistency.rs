@@ -8,7 +8,8 @@
 //!   lowers the `trust` at once, and it recovers over [`RECOVERY_S`] once the data fit again;
 //!   with no trust the law gets the raw measurement and no skid, the nominal law of eq. 4.
 //! - **The skid's bound.** A skid the estimate pins near its bound `rho` (eq. 5) is outside
-//!   the model's assumption `|eta| <= rho`: the weight falls to zero over the last half of it.
+//!   the model's assumption `|eta| <= rho`: the weight falls to zero over the last quarter of
+//!   it ([`BOUND_SHARE`]).
 //! - **Significance.** A skid the filter cannot tell from zero is better left out: its noise
 //!   would move the crab angle for nothing. The weight is `x / (x + 4)` with `x` the skid's
 //!   mean power over [`SIGNIFICANCE_S`] over its variance: 0.5 at two standard deviations,
@@ -24,6 +25,8 @@ pub const NIS_LOW: f64 = 5.0;
 pub const NIS_HIGH: f64 = 20.0;
 /// Time over which the trust recovers from none to full [s].
 pub const RECOVERY_S: f64 = 2.0;
+/// The share of the skid's bound `rho` over which its weight falls to zero at the bound.
+pub const BOUND_SHARE: f64 = 0.25;
 /// Time over which the skid's power is averaged for its significance [s].
 pub const SIGNIFICANCE_S: f64 = 3.0;
 
@@ -65,7 +68,7 @@ impl Consistency {
         self.nis_mean += NIS_RATE * (nis.min(NIS_CAP) - self.nis_mean);
         let target = ((NIS_HIGH - self.nis_mean) / (NIS_HIGH - NIS_LOW)).clamp(0.0, 1.0);
         self.trust = if target < self.trust { target } else { target.min(self.trust + period / RECOVERY_S) };
-        let bound = ((rho - eta.abs()) / (0.5 * rho)).clamp(0.0, 1.0);
+        let bound = ((rho - eta.abs()) / (BOUND_SHARE * rho)).clamp(0.0, 1.0);
         self.eta_power += (period / SIGNIFICANCE_S).min(1.0) * (eta * eta - self.eta_power);
         let x = self.eta_power / eta_variance.max(f64::MIN_POSITIVE);
         let significance = x / (x + 4.0);

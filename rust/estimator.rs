@@ -32,6 +32,11 @@ pub const PRIOR_HEADING_NOISE: f64 = 0.2 * core::f64::consts::PI / 180.0;
 /// An innovation this far off (normalised, squared) scales the pose's covariance up until it
 /// is not: the filter then follows the measurement rather than a model the robot has left.
 pub const FADING_NIS: f64 = 20.0;
+/// Fixes far off the model (NIS above [`FADING_NIS`]) for this long in a row mean the skid
+/// itself has changed beyond its model (a step, a new floor), not a slide (a start from rest
+/// on friction 0.1 slides for up to 2 s): the skid's covariance is set back to its prior, and
+/// the filter acquires the new skid [s].
+pub const REACQUIRE_S: f64 = 3.0;
 /// The least position noise the filter assumes [m].
 pub const MIN_POSITION_NOISE: f64 = 1e-6;
 /// The least heading noise the filter assumes [rad].
@@ -142,6 +147,8 @@ pub struct SkidEstimator {
     /// The noise learned at the last sample.
     learned: LearnedNoise,
     reliance: Reliance,
+    /// Fixes in a row whose NIS exceeded [`FADING_NIS`].
+    inconsistent_fixes: u32,
 }
 
 impl SkidEstimator {
@@ -184,6 +191,7 @@ impl SkidEstimator {
             covariance: StateMatrix::zeros(),
             learned: noise_floor.learned(),
             reliance: Reliance::default(),
+            inconsistent_fixes: 0,
         }
     }
 
@@ -199,6 +207,7 @@ impl SkidEstimator {
         self.consistency = Consistency::default();
         self.learned = self.noise_floor.learned();
         self.reliance = Reliance::default();
+        self.inconsistent_fixes = 0;
     }
 
     /// Predicts over the last period with the motion `moved` (`[v, w]`, `None` on the first
@@ -292,9 +301,33 @@ impl SkidEstimator {
         z[4] = z[4].clamp(-s.eta_rate_max, s.eta_rate_max);
         if with_position {
             self.reliance = self.consistency.update(nis, z[3], self.covariance[(3, 3)], s.rho, s.period);
+            self.reacquire_if_lost(nis);
         }
         self.state = Some(z);
         Ok(self.estimate(&z, nis, [position_noise, heading_noise]))
+    }
+
+    /// Counts the fixes in a row far off the model; after [`REACQUIRE_S`] of them the skid's
+    /// rows and columns of `P` become its prior, `diag(rho^2, r^2, r^2)`: fading keeps the
+    /// skid's own uncertainty through a slide, and after a step of the skid that certainty
+    /// would hold the estimate off the new value for good.
+    fn reacquire_if_lost(&mut self, nis: f64) {
+        let s = self.settings;
+        self.inconsistent_fixes = if nis > FADING_NIS { self.inconsistent_fixes + 1 } else { 0 };
+        let needed = (REACQUIRE_S / s.period).round().max(1.0) as u32;
+        if self.inconsistent_fixes < needed {
+            return;
+        }
+        self.inconsistent_fixes = 0;
+        for i in 3..6 {
+            for j in 0..STATES {
+                self.covariance[(i, j)] = 0.0;
+                self.covariance[(j, i)] = 0.0;
+            }
+        }
+        self.covariance[(3, 3)] = s.rho.powi(2);
+        self.covariance[(4, 4)] = s.eta_rate_max.powi(2);
+        self.covariance[(5, 5)] = s.eta_rate_max.powi(2);
     }
 
     /// The Kalman correction for measurements of the states `rows` with `residual` and noise
@@ -513,6 +546,29 @@ mod tests {
         }
         assert!((estimate.eta - eta).abs() < 1e-4, "eta = {}", estimate.eta);
         assert!(estimate.eta_rate.abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_step_of_the_skid_is_acquired_after_the_filter_has_settled_on_none() {
+        // exact poses, no skid for 30 s: the filter is certain of eta = 0; then a step to 0.1
+        let mut estimator = SkidEstimator::new(settings());
+        let u = [0.4, 0.2];
+        let mut x = [0.0, 0.0, 0.0];
+        estimator.update(&x, None, None).unwrap();
+        for _ in 0..300 {
+            x = exact_unicycle_step(&x, &u, 0.0, 0.1);
+            estimator.update(&x, Some(&u), None).unwrap();
+        }
+        let mut estimates = Vec::new();
+        for _ in 0..150 {
+            x = exact_unicycle_step(&x, &u, 0.1, 0.1);
+            estimates.push(estimator.update(&x, Some(&u), None).unwrap());
+        }
+        // far off the model for REACQUIRE_S, the skid's prior comes back and the step is found
+        let last = estimates.last().unwrap();
+        assert!((last.eta - 0.1).abs() < 1e-3, "eta = {}", last.eta);
+        assert!(last.nis < FADING_NIS, "consistent again: NIS {}", last.nis);
+        assert!(last.reliance.skid_weight > 0.9, "relied on: {:?}", last.reliance);
     }
 
     #[test]

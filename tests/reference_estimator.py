@@ -34,6 +34,8 @@ PRIOR_HEADING_NOISE = math.radians(0.2)  # [rad]
 NOISE_FLOOR = 1e-6
 #: NIS above which the pose's covariance is faded, and the running NIS of no trust.
 FADING_NIS = 20.0
+#: How long fixes in a row with NIS > FADING_NIS set the skid's covariance back [s].
+REACQUIRE_S = 3.0
 #: Weight of the newest NIS in the running NIS, and the most one NIS counts.
 NIS_MEMORY, NIS_CAP = 0.3, 1000.0
 #: Running NIS over which the trust falls from 1 (at 20 - 15 = 5) to 0 (at 20).
@@ -337,6 +339,7 @@ class ReferenceEstimator:
     trust: float = 1.0
     skid_power: float = 0.0  # W [m^2/s^2]
     skid_weight: float = 1.0  # until the first correction with a fix (ESTIMATOR "First call")
+    far_off_fixes: int = 0  # fixes in a row with NIS > 20 (ESTIMATOR "Re-acquiring")
 
     def __post_init__(self) -> None:
         self.floor = NoiseFloor(self.cfg.T)
@@ -400,7 +403,7 @@ class ReferenceEstimator:
         recovered = min(target, self.trust + cfg.T / RECOVERY)
         self.trust = target if target < self.trust else recovered
         eta = self.z[3]
-        bound = clamp((cfg.rho - abs(eta)) / (cfg.rho / 2.0), 0.0, 1.0)
+        bound = clamp((cfg.rho - abs(eta)) / (cfg.rho / 4.0), 0.0, 1.0)
         self.skid_power += min(cfg.T / SIGNIFICANCE, 1.0) * (eta**2 - self.skid_power)
         x = self.skid_power / self.P[3, 3]
         self.skid_weight = self.trust * bound * x / (x + 4.0)
@@ -426,7 +429,20 @@ class ReferenceEstimator:
             nis = self.correct(m, has_position, noise)
             if has_position:
                 self.rely(nis)
+                self.reacquire(nis)
         return self.estimate(m, nis, noise)
+
+    def reacquire(self, nis: float) -> None:
+        """After a second of fixes far off the model the skid's covariance is its prior."""
+        assert self.P is not None
+        self.far_off_fixes = self.far_off_fixes + 1 if nis > FADING_NIS else 0
+        if self.far_off_fixes < max(1, round(REACQUIRE_S / self.cfg.T)):
+            return
+        self.far_off_fixes = 0
+        r = skid_rate_bound(self.cfg)
+        self.P[3:, :] = 0.0
+        self.P[:, 3:] = 0.0
+        self.P[3:, 3:] = np.diag([self.cfg.rho**2, r**2, r**2])
 
     def estimate(self, measured: Array, nis: float, noise: tuple[float, float]) -> Estimate:
         """What the law gets (ESTIMATOR "What the law gets") and what is reported."""
