@@ -280,6 +280,48 @@ class SensorsConfig:
         0.5, "float", _non_negative, "a number >= 0 [deg]", "std of the heading"
     )
     seed: int = _spec(1, "int", _non_negative, "an integer >= 0", "seed of the noise")
+    #: ``[sensors.imu]``: the robot's IMU, absent without one.
+    imu: ImuConfig | None = None
+
+
+@dataclass(frozen=True)
+class ImuConfig:
+    """``[sensors.imu]``: an IMU at H (DU ROBO protocol 1.1): gyro and accelerometer window
+    means over each period of the true motion, with noise, biases and their random walks
+    (absent: no IMU; present, the estimator fuses it unless estimator.use_imu = false)."""
+
+    accel_noise: float = _spec(
+        0.01,
+        "float",
+        _non_negative,
+        "a number >= 0 [m/s^2]",
+        "std of the accelerometer's window mean, per axis",
+    )
+    gyro_noise: float = _spec(
+        0.002, "float", _non_negative, "a number >= 0 [rad/s]", "std of the gyro's window mean"
+    )
+    accel_bias: tuple[float, float] = _spec(
+        (0.0, 0.0),
+        "floats:2",
+        None,
+        "2 numbers [bx, by] [m/s^2]",
+        "the accelerometer's bias at the start, forward and left",
+    )
+    gyro_bias: float = _spec(0.0, "float", _any, "a finite number [rad/s]", "the gyro's bias")
+    accel_bias_walk: float = _spec(
+        0.0,
+        "float",
+        _non_negative,
+        "a number >= 0 [m/s^2/sqrt(s)]",
+        "density of the accelerometer biases' random walk (0: constant biases)",
+    )
+    gyro_bias_walk: float = _spec(
+        0.0,
+        "float",
+        _non_negative,
+        "a number >= 0 [rad/s/sqrt(s)]",
+        "density of the gyro bias' random walk (0: a constant bias)",
+    )
 
 
 @dataclass(frozen=True)
@@ -405,6 +447,11 @@ class Config:
                     for f in dataclasses.fields(value)
                     if getattr(value, f.name) is not None
                 }
+                if section == "sensors" and value.imu is not None:
+                    data[section]["imu"] = {
+                        f.name: _plain(getattr(value.imu, f.name))
+                        for f in dataclasses.fields(value.imu)
+                    }
         return data
 
 
@@ -420,6 +467,9 @@ SECTIONS: dict[str, type] = {
     "sim": SimConfig,
     "metrics": MetricsConfig,
 }
+
+#: The tables inside sections (``[sensors.imu]``) and their dataclasses.
+SUBSECTIONS: dict[str, type] = {"sensors.imu": ImuConfig}
 
 #: The keys of each skid term kind, with their defaults (None: required).
 SKID_TERM_KEYS: dict[str, dict[str, Any]] = {
@@ -500,6 +550,8 @@ def config_from_dict(
             raise ConfigError(f"[{name}] must be a table of keys, got {raw!r}")
         if name == "skid":
             sections[name] = _skid_section(raw, base_dir)
+        elif name == "sensors":
+            sections[name] = _sensors_section(raw, base_dir)
         else:
             if name == "path":
                 _check_path_keys(raw)
@@ -598,6 +650,18 @@ def _check_path_points(raw: Mapping[str, Any]) -> None:
 
 
 PATH_KEYS_ALL = {key for keys in PATH_KEYS.values() for key in keys}
+
+
+def _sensors_section(raw: Mapping[str, Any], base_dir: Path | None) -> SensorsConfig:
+    """``[sensors]`` with its ``[sensors.imu]`` table, if any."""
+    keys = {k: v for k, v in raw.items() if k != "imu"}
+    sensors: SensorsConfig = _section("sensors", SensorsConfig, keys, base_dir)
+    if "imu" not in raw:
+        return sensors
+    imu = raw["imu"]
+    if not isinstance(imu, Mapping):
+        raise ConfigError(f"[sensors.imu] must be a table of keys, got {imu!r}")
+    return dataclasses.replace(sensors, imu=_section("sensors.imu", ImuConfig, imu, base_dir))
 
 
 def _skid_section(raw: Mapping[str, Any], base_dir: Path | None) -> SkidConfig:

@@ -59,7 +59,8 @@ MacController.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
 def controller_arguments(config: Config) -> dict[str, Any]:
     """The keyword arguments of :class:`MacController` that a configuration describes: its
     controller settings, with the estimator's measurement noise taken from ``[sensors]`` when
-    ``[estimator]`` leaves it out (without either, the estimator learns it from the poses)."""
+    ``[estimator]`` leaves it out (without either, the estimator learns it from the poses), and
+    the IMU's from ``[sensors.imu]``."""
     arguments = controller_settings(config)
     sensors = config.sensors
     if sensors is not None:
@@ -67,4 +68,9 @@ def controller_arguments(config: Config) -> dict[str, Any]:
             arguments["position_noise"] = sensors.position_noise
         if arguments["heading_noise_deg"] is None and sensors.heading_noise_deg > 0:
             arguments["heading_noise_deg"] = sensors.heading_noise_deg
+        imu = sensors.imu
+        if imu is not None:
+            for key in ("gyro_noise", "accel_noise"):
+                if arguments[key] is None and getattr(imu, key) > 0:
+                    arguments[key] = getattr(imu, key)
     return arguments

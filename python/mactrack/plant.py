@@ -2,7 +2,9 @@
 continuously, integrated by RK4 over ``substeps`` per sampling period (in the Rust core), with
 an input delay and the robot's own limits (:class:`~mactrack.kinematics.CommandLine`) and, with
 ``[plant] wheel_time_constant``, wheels whose speeds follow the command with a first-order lag.
-Its wheel encoders report the mean speeds the wheels turned over each period.
+Its wheel encoders report the mean speeds the wheels turned over each period, its IMU the true
+means of :func:`~mactrack.imu.window_means` (to which :class:`~mactrack.imu.SimulatedImu` adds
+the sensor's errors).
 
 The skid acts with the robot's motion (:func:`~mactrack.skid.skid_share`): in full while the
 faster wheel's rim moves at ``[skid] full_speed`` or more, in proportion below, not at all at
@@ -16,6 +18,7 @@ from numpy.typing import NDArray
 
 from mactrack._core import lagged_plant_step, plant_step
 from mactrack.config import Config
+from mactrack.imu import ImuMeans, window_means
 from mactrack.kinematics import CommandLine
 from mactrack.skid import SkidProfile, rim_speed, skid_share
 
@@ -34,6 +37,9 @@ class Plant:
         self.wheel_time_constant = config.plant.wheel_time_constant
         self._wheels = (0.0, 0.0)
         self._odometry: tuple[float, float] | None = None
+        self._imu: ImuMeans | None = None
+        #: H's body-frame velocity (forward, left) at the end of the last period.
+        self._velocity: tuple[float, float] | None = None
         self._eta = skid.eta(np.arange(config.steps + 1) * self.period)
         self._commands = CommandLine(config.robot, config.plant.delay_steps)
         # eta at every RK4 stage time of every period k: t_k + j T / (2 n), j = 0 .. 2n
@@ -57,13 +63,22 @@ class Plant:
         """The mean ``(v, w)`` the wheels turned over the last period (None before the first)."""
         return self._odometry
 
+    def imu(self) -> ImuMeans | None:
+        """The true IMU means over the last period (None before the first)."""
+        return self._imu
+
     def apply(self, k: int, command: tuple[float, float]) -> tuple[float, float]:
         """Receives the command of sample ``k``, runs the period ``[kT, (k+1)T)`` with the
         command due now (``delay_steps`` samples old), and returns that applied command."""
         applied = self._commands.send(command)
         share = skid_share(rim_speed(*applied, self.robot.axle_length), self.full_speed)
         eta_samples = share * self._eta_samples[k]
+        before = self.state
         if self.wheel_time_constant > 0:
+            # the lag's exact speeds at the times of eta_samples
+            times = np.linspace(0.0, self.period, len(eta_samples))
+            decay = np.exp(-times / self.wheel_time_constant)[:, None]
+            speeds = np.asarray(applied) + (np.asarray(self._wheels) - np.asarray(applied)) * decay
             self.state, self._wheels, self._odometry = lagged_plant_step(
                 self.state,
                 self._wheels,
@@ -73,6 +88,18 @@ class Plant:
                 self.wheel_time_constant,
             )
         else:
+            speeds = np.tile(np.asarray(applied, dtype=float), (len(eta_samples), 1))
             self.state = plant_step(self.state, applied, eta_samples, self.period)
             self._odometry = applied
+        velocity = np.column_stack([speeds[:, 0], -eta_samples])
+        start = self._velocity if self._velocity is not None else tuple(velocity[0])
+        self._velocity = (float(velocity[-1, 0]), float(velocity[-1, 1]))
+        self._imu = window_means(
+            float(self.state[2] - before[2]),
+            start,
+            self._velocity,
+            speeds[:, 1],
+            velocity,
+            self.period,
+        )
         return applied

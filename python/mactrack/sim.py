@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mactrack.config import Config
+from mactrack.imu import ImuMeans, SimulatedImu
 from mactrack.metrics import Metrics, compute_metrics
 from mactrack.paths import path_from_config
 from mactrack.plant import Plant
@@ -26,6 +27,8 @@ from mactrack.tracking import MacTracking, Tracker
 FloatArray = NDArray[np.float64]
 #: The odometry of a sample without one: the first, or on a robot without encoders.
 _NO_ODOMETRY = (math.nan, math.nan)
+#: The IMU means of a sample without them: the first.
+_NO_IMU = (math.nan, math.nan, math.nan)
 
 
 @dataclass
@@ -61,6 +64,9 @@ class SimResult:
     metrics: Metrics = field(default_factory=dict)
     #: Wall time of the whole run, plant and bookkeeping included [s].
     wall_time_s: float = 0.0
+    #: The IMU means ``[gyro_z, accel_x, accel_y]`` the controller got with command ``k``
+    #: (over the period before sample ``k``; NaN at ``k = 0``); None on a robot without an IMU.
+    imu: FloatArray | None = None
 
 
 class SimulatedRobot(Protocol):
@@ -78,6 +84,10 @@ class SimulatedRobot(Protocol):
     def odometry(self) -> tuple[float, float] | None:
         """The ``(v, w)`` the wheel encoders measured over the last period, if the robot has
         encoders of its own."""
+
+    def imu(self) -> ImuMeans | None:
+        """The true IMU means ``(gyro_z, accel_x, accel_y)`` over the last period
+        (:mod:`mactrack.imu`; None before the first)."""
 
 
 def simulate(config: Config, tracker: Tracker | None = None, label: str | None = None) -> SimResult:
@@ -105,6 +115,8 @@ def run_closed_loop(
     t = np.arange(steps + 1, dtype=float) * period
     reference = path_from_config(config).pose(t)
     noise = sensor_noise(config, steps + 1)
+    sensor = SimulatedImu.from_config(config)
+    imus: list[float] = []
 
     state = np.empty((steps + 1, 3))
     eta = np.empty(steps + 1)
@@ -125,8 +137,15 @@ def run_closed_loop(
         told = float(eta[k]) if tracker.wants_eta else None
         odometry = robot.odometry() if k > 0 else None
         measured = state[k] + noise[k]
-        before = clock()
-        command = tracker.command(k, measured, told, odometry)
+        if sensor is None:
+            before = clock()
+            command = tracker.command(k, measured, told, odometry)
+        else:  # only a robot with an IMU hands the tracker its means
+            true_imu = robot.imu() if k > 0 else None
+            imu = sensor.measure(k, true_imu) if true_imu is not None else None
+            imus.extend(imu or _NO_IMU)
+            before = clock()
+            command = tracker.command(k, measured, told, odometry, imu=imu)
         step_time_ns[k] = clock() - before
         control[k] = command
         status[k] = tracker.last_status
@@ -157,6 +176,7 @@ def run_closed_loop(
         solve_iterations=np.array(iterations, dtype=np.int64).reshape(steps),
         solve_residual=np.array(residuals, dtype=float).reshape(steps),
         odometry=np.array(odometries, dtype=float).reshape(steps, 2),
+        imu=np.array(imus, dtype=float).reshape(steps, 3) if sensor is not None else None,
     )
     result.metrics = run_metrics(result)
     result.wall_time_s = time.perf_counter() - started

@@ -37,10 +37,12 @@ class Tracker(Protocol):
         pose: FloatArray,
         eta: float | None,
         odometry: tuple[float, float] | None = None,
+        imu: tuple[float, float, float] | None = None,
     ) -> tuple[float, float]:
         """The command ``(v, w)`` at sample ``k`` from the measured ``pose``; ``odometry`` is
-        the ``(v, w)`` the wheel encoders measured over the last period, when the robot has
-        them (a controller may ignore it)."""
+        the ``(v, w)`` the wheel encoders measured over the last period, ``imu`` the IMU's
+        means ``(gyro_z, accel_x, accel_y)`` over it, when the robot has them (a controller
+        may ignore either)."""
 
     @property
     def last_status(self) -> str:
@@ -90,9 +92,12 @@ class MacTracking:
         pose: FloatArray,
         eta: float | None,
         odometry: tuple[float, float] | None = None,
+        imu: tuple[float, float, float] | None = None,
     ) -> tuple[float, float]:
         i = k + self._offset
-        return self.controller.step(pose, self._reference[i], self._reference[i + 1], eta, odometry)
+        return self.controller.step(
+            pose, self._reference[i], self._reference[i + 1], eta, odometry, imu=imu
+        )
 
     @property
     def last_status(self) -> str:

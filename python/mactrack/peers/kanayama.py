@@ -88,6 +88,7 @@ class KanayamaTracker(KinematicPeer):
         pose: FloatArray,
         eta: float | None,
         odometry: tuple[float, float] | None = None,
+        imu: tuple[float, float, float] | None = None,
     ) -> tuple[float, float]:
         x, y, theta, j = self.predicted(k, pose)
         x_r, y_r, theta_r = self.reference.pose(j)

@@ -238,6 +238,7 @@ class NmpcTracker:
         pose: FloatArray,
         eta: float | None,
         odometry: tuple[float, float] | None = None,
+        imu: tuple[float, float, float] | None = None,
     ) -> tuple[float, float]:
         self._eta = float(eta) if self.wants_eta and eta is not None else 0.0
         if not math.isfinite(self._eta):

@@ -100,6 +100,7 @@ class PurePursuitTracker(KinematicPeer):
         pose: FloatArray,
         eta: float | None,
         odometry: tuple[float, float] | None = None,
+        imu: tuple[float, float, float] | None = None,
     ) -> tuple[float, float]:
         x, y, theta, j = self.predicted(k, pose)
         x_r, y_r, _ = self.reference.pose(j)

@@ -97,11 +97,12 @@ def _positive(value: object) -> bool:
     )
 
 
-def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float) -> str:
+def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float, imu: bool = False) -> str:
     """The MJCF text of the robot on a flat floor of Coulomb ``friction`` (> 0).
 
     Geometry from ``robot`` (``wheel_radius`` r, ``axle_length`` l, ``c``); the caster must be
-    ahead of C so that the robot stands on its three contacts.
+    ahead of C so that the robot stands on its three contacts. With ``imu``, a site ``imu`` at
+    H (the base's frame) carries an accelerometer ``imu_accel`` and a gyro ``imu_gyro``.
     """
     if not _positive(friction):
         raise ConfigError(f"friction = {friction!r}: expected a finite number > 0")
@@ -136,6 +137,13 @@ def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float) -> str:
         f'forcelimited="true" forcerange="{-torque:.6g} {torque:.6g}"/>'
         for side in ("left", "right")
     )
+    site = '\n      <site name="imu" pos="0 0 0"/>' if imu else ""
+    sensors = (
+        '\n  <sensor>\n    <accelerometer name="imu_accel" site="imu"/>\n'
+        '    <gyro name="imu_gyro" site="imu"/>\n  </sensor>'
+        if imu
+        else ""
+    )
     return f"""<mujoco model="durobo">
   <option timestep="{build.timestep_s:.6g}" gravity="0 0 {-GRAVITY_M_S2:.6g}"
           integrator="implicitfast" cone="elliptic"/>
@@ -148,11 +156,11 @@ def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float) -> str:
                 diaginertia="{ixx:.6g} {iyy:.6g} {izz:.6g}"/>
       <geom name="caster" type="sphere" size="{build.caster_radius_m:.6g}"
             pos="{build.caster_offset_m:.6g} 0 {caster_z:.6g}" condim="1" priority="2"/>
-{wheels}
+{wheels}{site}
     </body>
   </worldbody>
   <actuator>
 {actuators}
-  </actuator>
+  </actuator>{sensors}
 </mujoco>
 """

@@ -7,6 +7,14 @@ A command becomes wheel angular-speed targets through the robot's r and l (seed 
 :mod:`mactrack.plant`). The wheel-speed loops and the contacts decide what the robot
 then does; the heading is kept continuous (no wrap), as the simulated plant of
 :mod:`mactrack.plant` keeps it.
+
+With ``[sensors.imu]`` the model carries an accelerometer and a gyro on a site at H
+(:func:`~mactrack.physics.build.robot_mjcf`), read after every physics step and averaged over
+each period: MuJoCo's accelerometer measures the acceleration less gravity (the proper
+acceleration: ``+g`` up at rest) in the site's frame; it is turned to the world, gravity is
+added back, and the horizontal part is turned into the heading's frame (x forward, y left), as
+DU ROBO protocol 1.1 reports it for a level robot. The gyro's rate is turned to the world and
+its vertical part, the yaw rate, kept.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ import numpy as np
 
 from mactrack.config import Config
 from mactrack.errors import ConfigError
+from mactrack.imu import ImuMeans
 from mactrack.kinematics import CommandLine, body_speeds, wheel_speeds
 from mactrack.metrics import wrap_angle
 from mactrack.physics.build import RobotBuild, robot_mjcf
@@ -34,7 +43,10 @@ class MujocoPlant:
         self.build = build if build is not None else RobotBuild()
         self.robot = config.robot
         self.friction = friction
-        self.model = mujoco.MjModel.from_xml_string(robot_mjcf(self.robot, self.build, friction))
+        has_imu = config.sensors is not None and config.sensors.imu is not None
+        self.model = mujoco.MjModel.from_xml_string(
+            robot_mjcf(self.robot, self.build, friction, imu=has_imu)
+        )
         self.data = mujoco.MjData(self.model)
         period = config.controller.T
         self.period = period
@@ -59,6 +71,15 @@ class MujocoPlant:
             int(self.model.jnt_qposadr[right_joint]),
         )
         self._odometry = (0.0, 0.0)
+        self._imu: ImuMeans | None = None
+        self._imu_site = (
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "imu") if has_imu else -1
+        )
+        if has_imu:
+            accel = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, "imu_accel")
+            gyro = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, "imu_gyro")
+            self._accel_at = int(self.model.sensor_adr[accel])
+            self._gyro_at = int(self.model.sensor_adr[gyro])
 
     def place(self, pose: FloatArray, speeds: tuple[float, float] = (0.0, 0.0)) -> None:
         """Sets the robot down with H at ``pose = [x, y, theta]``, lets it settle on its
@@ -106,7 +127,10 @@ class MujocoPlant:
         self.data.ctrl[self._left] = left
         self.data.ctrl[self._right] = right
         before = self._wheel_angle_pair()
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        if self._imu_site >= 0:
+            self._imu = self._step_with_imu()
+        else:
+            mujoco.mj_step(self.model, self.data, self.substeps)
         after = self._wheel_angle_pair()
         # what wheel encoders report: the mean wheel speeds over the period, seed eq. 2-3
         turn_left, turn_right = ((a - b) / self.period for a, b in zip(after, before, strict=True))
@@ -119,6 +143,32 @@ class MujocoPlant:
         """``(v, w)`` [m/s, rad/s] from the wheels' rotation over the last period, as wheel
         encoders measure it (it does not see sideways sliding)."""
         return self._odometry
+
+    def imu(self) -> ImuMeans | None:
+        """The IMU's true means over the last period, ``(gyro_z, accel_x, accel_y)`` [rad/s,
+        m/s^2], from MuJoCo's sensors at H (None without ``[sensors.imu]`` or before the first
+        period)."""
+        return self._imu
+
+    def _step_with_imu(self) -> ImuMeans:
+        """Runs one period a physics step at a time; the means of the IMU's readings after
+        each step (one per timestep, each of the state the step started from)."""
+        gravity = np.asarray(self.model.opt.gravity, dtype=float)
+        frame = self.data.site_xmat[self._imu_site]
+        sums = np.zeros(3)
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.model, self.data)
+            rotation = frame.reshape(3, 3)
+            sensed = self.data.sensordata
+            accel = rotation @ sensed[self._accel_at : self._accel_at + 3] + gravity
+            # the heading's frame: the site's x axis laid flat
+            forward = math.atan2(rotation[1, 0], rotation[0, 0])
+            cos_h, sin_h = math.cos(forward), math.sin(forward)
+            sums[0] += rotation[2] @ sensed[self._gyro_at : self._gyro_at + 3]
+            sums[1] += cos_h * accel[0] + sin_h * accel[1]
+            sums[2] += -sin_h * accel[0] + cos_h * accel[1]
+        gyro_z, accel_x, accel_y = sums / self.substeps
+        return (float(gyro_z), float(accel_x), float(accel_y))
 
     def _wheel_angle_pair(self) -> tuple[float, float]:
         return (
