@@ -152,7 +152,7 @@ class MujocoPlant:
 
     def _step_with_imu(self) -> ImuMeans:
         """Runs one period a physics step at a time; the means of the IMU's readings after
-        each step (one per timestep, each of the state the step started from)."""
+        each step (one per timestep: the acceleration of the step)."""
         gravity = np.asarray(self.model.opt.gravity, dtype=float)
         frame = self.data.site_xmat[self._imu_site]
         sums = np.zeros(3)
@@ -161,8 +161,12 @@ class MujocoPlant:
             rotation = frame.reshape(3, 3)
             sensed = self.data.sensordata
             accel = rotation @ sensed[self._accel_at : self._accel_at + 3] + gravity
-            # the heading's frame: the site's x axis laid flat
-            forward = math.atan2(rotation[1, 0], rotation[0, 0])
+            # the heading's frame (the site's x axis laid flat) halfway through the step: the
+            # step's velocity change, which the reading is, turns the velocity from its start
+            # to its end (semi-implicit Euler)
+            start = math.atan2(rotation[1, 0], rotation[0, 0])
+            end = heading_from_quaternion(self.data.qpos[3:7])
+            forward = start + 0.5 * math.remainder(end - start, 2.0 * math.pi)
             cos_h, sin_h = math.cos(forward), math.sin(forward)
             sums[0] += rotation[2] @ sensed[self._gyro_at : self._gyro_at + 3]
             sums[1] += cos_h * accel[0] + sin_h * accel[1]
