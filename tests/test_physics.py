@@ -282,11 +282,22 @@ def test_skid_figure_keeps_the_estimate_legible_beside_a_slide() -> None:
 
 
 def test_cases_start_where_they_say() -> None:
-    assert list(PHYSICS_CASES) == ["fig8-flying", "fig8-fast-flying", "fig8-rest"]
+    assert list(PHYSICS_CASES) == [
+        "fig8-flying",
+        "fig8-fast-flying",
+        "fig8-rest",
+        "fig8-fast-noisy",
+        "fig8-fast-noisy-imu",
+    ]
+    assert [name for name, case in PHYSICS_CASES.items() if case.default] == [
+        "fig8-flying",
+        "fig8-fast-flying",
+        "fig8-rest",
+    ]
     for name, case in PHYSICS_CASES.items():
         config = case.config()
         assert case.name == name and config.path.kind == "figure8"
-        assert case.rolling_start == name.endswith("flying")
+        assert case.rolling_start == (name != "fig8-rest")
         heading = math.degrees(float(path_from_config(config).pose(np.zeros(1))[0, 2]))
         if case.rolling_start:  # on the path, along it
             assert config.sim.start_heading_deg == pytest.approx(heading)

@@ -38,7 +38,9 @@ def register(subparsers: Any) -> None:
             "velocity-controlled motors, a frictionless caster) on a floor of each friction, "
             "with the MAC controller's skid modes 'ignore' and 'estimate' and Kanayama's law. "
             "The skid is measured from the motion (seed eq. 5), not prescribed: [skid] is not "
-            "used. By default runs the cases fig8-flying, fig8-fast-flying and fig8-rest. "
+            "used. By default runs the cases fig8-flying, fig8-fast-flying and fig8-rest; "
+            "fig8-fast-noisy and fig8-fast-noisy-imu (noisy sensors without and with an IMU) "
+            "when named. "
             "Writes OUT/physics.json (one row per run), OUT/physics.md (the table) and, per "
             "case and friction, the paths and the skid velocity as PNG. A configuration of "
             "--config is checked before the run as simulate checks it. Needs mujoco (the "
@@ -47,7 +49,7 @@ def register(subparsers: Any) -> None:
     )
     source = parser.add_mutually_exclusive_group()
     source.add_argument(
-        "--case", nargs="+", metavar="NAME", help="which built-in cases (default: all)"
+        "--case", nargs="+", metavar="NAME", help="which built-in cases (default: the first three)"
     )
     source.add_argument(
         "--config", type=Path, metavar="FILE", help="a configuration (TOML) instead of the cases"
@@ -99,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.rolling_start:
             raise ConfigError("--rolling-start applies to --config; each case has its own start")
-        names = args.case or list(PHYSICS_CASES)
+        names = args.case or [name for name, case in PHYSICS_CASES.items() if case.default]
         unknown = [name for name in names if name not in PHYSICS_CASES]
         if unknown:
             raise ConfigError(f"--case {unknown[0]!r}: expected one of {', '.join(PHYSICS_CASES)}")

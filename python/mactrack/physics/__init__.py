@@ -9,7 +9,7 @@ against what the controllers assumed. Needs the ``physics`` extra (``mujoco``).
 - :class:`MujocoPlant`: the simulated robot behind a pose-in, command-out interface.
 - :func:`simulate_physics`: one closed-loop run, a :class:`~mactrack.sim.SimResult`.
 - :func:`physics_jobs`: the frictions x controllers of ``mactrack physics``.
-- :data:`PHYSICS_CASES`: the configurations it runs by default (:mod:`.cases`).
+- :data:`PHYSICS_CASES`: the configurations it runs (:mod:`.cases`).
 - :func:`path_demand`, :func:`physics_table`: what a path asks of the tyres, the Markdown table.
 """
 

@@ -3,7 +3,9 @@ read by :func:`mactrack.config.load_config` like the scenarios) with the way the
 
 - ``fig8-flying``: the standard figure-eight, on the path and at its speeds from ``t = 0``;
 - ``fig8-fast-flying``: the same on a 24 s lap, where the skid is 2.7 times larger;
-- ``fig8-rest``: the standard figure-eight from the seed's start, at rest and 15 deg off.
+- ``fig8-rest``: the standard figure-eight from the seed's start, at rest and 15 deg off;
+- ``fig8-fast-noisy`` and ``fig8-fast-noisy-imu`` (run when named, ``--case``): fig8-fast-flying
+  through noisy sensors, without and with an IMU at H.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ class PhysicsCase:
     name: str
     #: Start already moving at the reference speeds of ``t = 0`` (else at rest).
     rolling_start: bool
+    #: Among the cases ``mactrack physics`` runs when none is named.
+    default: bool = True
 
     def config(self) -> Config:
         """The case's configuration, validated by the loader."""
@@ -37,5 +41,7 @@ PHYSICS_CASES: Mapping[str, PhysicsCase] = {
         PhysicsCase("fig8-flying", rolling_start=True),
         PhysicsCase("fig8-fast-flying", rolling_start=True),
         PhysicsCase("fig8-rest", rolling_start=False),
+        PhysicsCase("fig8-fast-noisy", rolling_start=True, default=False),
+        PhysicsCase("fig8-fast-noisy-imu", rolling_start=True, default=False),
     )
 }

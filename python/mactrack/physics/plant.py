@@ -151,12 +151,13 @@ class MujocoPlant:
         return self._imu
 
     def _step_with_imu(self) -> ImuMeans:
-        """Runs one period a physics step at a time; the means of the IMU's readings after
-        each step (one per timestep: the acceleration of the step)."""
+        """Runs one period a physics step at a time; the means of the IMU's readings, one per
+        timestep: the acceleration of each step and the rate the step turned by."""
         gravity = np.asarray(self.model.opt.gravity, dtype=float)
         frame = self.data.site_xmat[self._imu_site]
         sums = np.zeros(3)
-        for _ in range(self.substeps):
+        first_yaw_rate = 0.0
+        for step in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
             rotation = frame.reshape(3, 3)
             sensed = self.data.sensordata
@@ -168,9 +169,17 @@ class MujocoPlant:
             end = heading_from_quaternion(self.data.qpos[3:7])
             forward = start + 0.5 * math.remainder(end - start, 2.0 * math.pi)
             cos_h, sin_h = math.cos(forward), math.sin(forward)
-            sums[0] += rotation[2] @ sensed[self._gyro_at : self._gyro_at + 3]
+            yaw_rate = float(rotation[2] @ sensed[self._gyro_at : self._gyro_at + 3])
+            first_yaw_rate = yaw_rate if step == 0 else first_yaw_rate
+            sums[0] += yaw_rate
             sums[1] += cos_h * accel[0] + sin_h * accel[1]
             sums[2] += -sin_h * accel[0] + cos_h * accel[1]
+        # the step turns the base by its new rate (semi-implicit Euler): the gyro's samples are
+        # the rates of the states after each step, the last one that of the state now (the
+        # base's angular velocity, in its own frame in qvel, turned to the world)
+        rotation = np.empty(9)
+        mujoco.mju_quat2Mat(rotation, self.data.qpos[3:7])
+        sums[0] += float(rotation.reshape(3, 3)[2] @ self.data.qvel[3:6]) - first_yaw_rate
         gyro_z, accel_x, accel_y = sums / self.substeps
         return (float(gyro_z), float(accel_x), float(accel_y))
 
