@@ -23,13 +23,23 @@ from mactrack.config import (
     SECTIONS,
     SKID_TERM_DOCS,
     SKID_TERM_KEYS,
+    SUBSECTIONS,
     Config,
     PathConfig,
 )
 from mactrack.feasibility import CHECKS
 
-#: Sections absent by default: written commented out.
-_ABSENT_SECTIONS = {section for section in SECTIONS if getattr(Config(), section) is None}
+#: Every table with its dataclass, a section's tables (``sensors.imu``) right after it.
+_TABLES: dict[str, type] = {
+    name: cls
+    for section, parent in SECTIONS.items()
+    for name, cls in [(section, parent)]
+    + [(sub, c) for sub, c in SUBSECTIONS.items() if sub.split(".")[0] == section]
+}
+#: Sections absent by default, and every table inside a section: written commented out.
+_ABSENT_SECTIONS = {section for section in SECTIONS if getattr(Config(), section) is None} | set(
+    SUBSECTIONS
+)
 #: Example values of keys whose default is to be absent or empty.
 _EXAMPLES: dict[str, Any] = {
     "path.points": [[2.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0], [0.0, 0.0]],
@@ -79,7 +89,7 @@ class Key:
 def section_keys(section: str) -> list[Key]:
     """The keys of ``section`` that carry metadata, in their declaration order."""
     keys = []
-    for f in dataclasses.fields(SECTIONS[section]):
+    for f in dataclasses.fields(_TABLES[section]):
         if not f.metadata:
             continue
         keys.append(
@@ -97,9 +107,9 @@ def section_keys(section: str) -> list[Key]:
 
 def section_doc(section: str) -> str:
     """The first paragraph of a section's docstring, without its ``[name]:`` head."""
-    doc = (SECTIONS[section].__doc__ or "").split("\n\n")[0]
+    doc = (_TABLES[section].__doc__ or "").split("\n\n")[0]
     doc = " ".join(doc.split())
-    doc = re.sub(r"^``\[\w+\]``: ", "", doc)
+    doc = re.sub(r"^``\[[\w.]+\]``: ", "", doc)
     doc = re.sub(r"``([^`]*)``", r"\1", doc)
     return doc[:1].upper() + doc[1:]
 
@@ -185,7 +195,7 @@ def _term_example(kind: str) -> str:
 def defaults_toml() -> str:
     """The complete commented configuration of every key at its default."""
     lines = [f"# {line}" if line else "#" for line in _HEADER.splitlines()]
-    for section in SECTIONS:
+    for section in _TABLES:
         lines.append("")
         absent = section in _ABSENT_SECTIONS
         if absent:
@@ -249,7 +259,7 @@ def reference_markdown() -> str:
         "term does not use are errors naming the key, its value and what is allowed (exit "
         "status 2). docs/quickstart.md sets up a robot of one's own.",
     ]
-    for section in SECTIONS:
+    for section in _TABLES:
         out += ["", f"## `[{section}]`", "", section_doc(section) + "", ""]
         if section in _ABSENT_SECTIONS:
             out += ["Absent by default; with the section, each key takes its default.", ""]

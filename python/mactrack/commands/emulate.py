@@ -11,7 +11,7 @@ from contextlib import ExitStack
 from types import FrameType
 from typing import Any
 
-from mactrack.emulator import EmulatorSpec, FaultSpec, PtyServer, RobotSpec, SensorSpec
+from mactrack.emulator import EmulatorSpec, FaultSpec, ImuSpec, PtyServer, RobotSpec, SensorSpec
 from mactrack.emulator.device import DEFAULT_WATCHDOG_S
 from mactrack.errors import ConfigError
 
@@ -143,6 +143,35 @@ def register(subparsers: Any) -> None:
         default=SensorSpec.encoder_offset_ticks,
         help="encoder count at start",
     )
+    imu = parser.add_argument_group("IMU (protocol 1.1)")
+    imu.add_argument(
+        "--imu",
+        action="store_true",
+        help="the robot has an IMU at H (GET_IMU answers its means); implied by a --config "
+        "with [sensors.imu], whose noise and biases it then takes",
+    )
+    imu.add_argument(
+        "--imu-noise",
+        type=_number(0.0, 100.0),
+        nargs=2,
+        metavar=("GYRO_RAD_S", "ACCEL_M_S2"),
+        help=f"std of a 0.1 s mean (default {ImuSpec.gyro_noise_rad_s:g} rad/s, "
+        f"{ImuSpec.accel_noise_m_s2:g} m/s^2)",
+    )
+    imu.add_argument(
+        "--imu-bias",
+        type=_number(-10.0, 10.0),
+        nargs=3,
+        metavar=("GYRO_RAD_S", "AX_M_S2", "AY_M_S2"),
+        help="the IMU's biases (default 0 0 0)",
+    )
+    imu.add_argument(
+        "--protocol",
+        choices=("1", "1.1"),
+        default="1.1",
+        help="the protocol version the robot speaks; a version-1 robot knows no GET_IMU "
+        "(default 1.1)",
+    )
     faults = parser.add_argument_group("faults")
     faults.add_argument(
         "--garbage",
@@ -180,6 +209,43 @@ def register(subparsers: Any) -> None:
             help=f"{what} S seconds after the host's first frame",
         )
     parser.set_defaults(handler=emulate)
+
+
+def _imu_spec(args: argparse.Namespace, from_config: ImuSpec | None) -> ImuSpec | None:
+    """The IMU of ``--imu``, ``--imu-noise`` and ``--imu-bias`` (over the config's)."""
+    given = args.imu or args.imu_noise is not None or args.imu_bias is not None
+    if not given and from_config is None:
+        return None
+    if args.protocol == "1":
+        raise ConfigError(
+            "--protocol 1: a version-1 robot has no IMU; expected --protocol 1.1 with --imu, "
+            "--imu-noise, --imu-bias or a config's [sensors.imu]"
+        )
+    spec = from_config or ImuSpec()
+    if args.imu_noise is not None:
+        spec = dataclasses.replace(
+            spec, gyro_noise_rad_s=args.imu_noise[0], accel_noise_m_s2=args.imu_noise[1]
+        )
+    if args.imu_bias is not None:
+        gyro, accel_x, accel_y = args.imu_bias
+        spec = dataclasses.replace(spec, gyro_bias_rad_s=gyro, accel_bias_m_s2=(accel_x, accel_y))
+    return spec
+
+
+def _config_imu(path: str) -> ImuSpec | None:
+    """The IMU of a config file's ``[sensors.imu]``, if any."""
+    from mactrack import load_config
+
+    sensors = load_config(path).sensors
+    if sensors is None or sensors.imu is None:
+        return None
+    imu = sensors.imu
+    return ImuSpec(
+        gyro_noise_rad_s=imu.gyro_noise,
+        accel_noise_m_s2=imu.accel_noise,
+        gyro_bias_rad_s=imu.gyro_bias,
+        accel_bias_m_s2=imu.accel_bias,
+    )
 
 
 def _from_config(
@@ -248,6 +314,8 @@ def emulate(args: argparse.Namespace) -> int:
         watchdog_s=args.watchdog_ms / 1e3,
         start_pose=start,
         seed=args.seed,
+        imu=_imu_spec(args, _config_imu(args.config) if args.config is not None else None),
+        protocol=args.protocol,
     )
     with ExitStack() as stack:
         truth_log = None

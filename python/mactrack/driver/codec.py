@@ -1,4 +1,4 @@
-"""The DU ROBO wire format, version 1: frames, CRC, the stream decoder and the payload layouts.
+"""The DU ROBO wire format, version 1.1: frames, CRC, the stream decoder and the payload layouts.
 
 This is the only module that knows bytes (docs/protocol.md).  A frame is
 
@@ -11,6 +11,10 @@ it without touching the client, the odometry or the emulator.
 
 The STATE layout follows the protocol's field table, which adds up to 26 bytes (the table's
 heading says 24; the fields are what a receiver has to read, so the fields win).
+
+Version 1.1 adds GET_IMU (0x06) and its reply IMU (0x86, 16 bytes). ``DuRoboCodec(version=1)``
+is the codec of a version-1 robot: it does not know them, so its decoder drops a GET_IMU as an
+unknown type (which the robot answers with ERROR code 2), as a robot of version 1 does.
 """
 
 from __future__ import annotations
@@ -27,7 +31,9 @@ from mactrack.driver.messages import (
     Direction,
     ErrorCode,
     ErrorReply,
+    GetImu,
     GetState,
+    Imu,
     Info,
     Message,
     Ping,
@@ -55,9 +61,11 @@ TYPE_STOP = 0x02
 TYPE_GET_STATE = 0x03
 TYPE_PING = 0x04
 TYPE_SET_WATCHDOG = 0x05
+TYPE_GET_IMU = 0x06
 TYPE_ACK = 0x81
 TYPE_STATE = 0x83
 TYPE_INFO = 0x84
+TYPE_IMU = 0x86
 TYPE_ERROR = 0xEE
 
 _SET_WHEELS = struct.Struct("<hh")
@@ -66,6 +74,10 @@ _ACK = struct.Struct("<BB")
 _STATE = struct.Struct("<IHHHBBiiHhh")
 _INFO = struct.Struct("<HHIIH")
 _ERROR = struct.Struct("<B")
+_IMU = struct.Struct("<IHhhhHBB")
+
+_IMU_FLAG_SATURATED = 0x01
+_IMU_FLAG_FAULT = 0x02
 
 _FLAG_WATCHDOG = 0x01
 _FLAG_MOTOR_FAULT = 0x02
@@ -84,6 +96,7 @@ _REQUEST_TYPE_OF_CLASS: dict[type, int] = {
     GetState: TYPE_GET_STATE,
     Ping: TYPE_PING,
     SetWatchdog: TYPE_SET_WATCHDOG,
+    GetImu: TYPE_GET_IMU,
 }
 _REQUEST_CLASS_OF_TYPE = {code: cls for cls, code in _REQUEST_TYPE_OF_CLASS.items()}
 
@@ -95,14 +108,20 @@ PAYLOAD_LENGTHS: dict[Direction, dict[int, int]] = {
         TYPE_GET_STATE: 0,
         TYPE_PING: 0,
         TYPE_SET_WATCHDOG: _SET_WATCHDOG.size,
+        TYPE_GET_IMU: 0,
     },
     Direction.ROBOT_TO_HOST: {
         TYPE_ACK: _ACK.size,
         TYPE_STATE: _STATE.size,
         TYPE_INFO: _INFO.size,
         TYPE_ERROR: _ERROR.size,
+        TYPE_IMU: _IMU.size,
     },
 }
+#: The message types version 1.1 added (protocol, "Version 1.1: the optional IMU").
+VERSION_1_1_TYPES = frozenset({TYPE_GET_IMU, TYPE_IMU})
+#: The protocol versions a codec can speak.
+VERSIONS = ("1", "1.1")
 
 
 class PayloadError(ValueError):
@@ -150,7 +169,7 @@ def encode_payload(message: Message) -> tuple[int, bytes]:
     if isinstance(message, SetWatchdog):
         timeout_ms = _wire_int("timeout_s", message.timeout_s, _MILLI, 0, 0xFFFF)
         return TYPE_SET_WATCHDOG, _SET_WATCHDOG.pack(timeout_ms)
-    if isinstance(message, (Stop, GetState, Ping)):
+    if isinstance(message, (Stop, GetState, Ping, GetImu)):
         return _REQUEST_TYPE_OF_CLASS[type(message)], b""
     if isinstance(message, Ack):
         return TYPE_ACK, _ACK.pack(_REQUEST_TYPE_OF_CLASS[message.acked], int(message.status))
@@ -166,6 +185,8 @@ def encode_payload(message: Message) -> tuple[int, bytes]:
         )
     if isinstance(message, ErrorReply):
         return TYPE_ERROR, _ERROR.pack(int(message.code))
+    if isinstance(message, Imu):
+        return TYPE_IMU, _encode_imu(message)
     raise TypeError(f"message: got {message!r}; expected one of the DU ROBO messages")
 
 
@@ -190,6 +211,39 @@ def _encode_state(state: State) -> bytes:
         _wire_int("battery_v", state.battery_v, _MILLI, 0, 0xFFFF),
         _wire_int("left_speed_rad_s", state.left_speed_rad_s, _MILLI, -0x8000, 0x7FFF),
         _wire_int("right_speed_rad_s", state.right_speed_rad_s, _MILLI, -0x8000, 0x7FFF),
+    )
+
+
+def _encode_imu(imu: Imu) -> bytes:
+    """The 16-byte IMU payload (protocol, "Version 1.1: the optional IMU")."""
+    flags = (_IMU_FLAG_SATURATED if imu.saturated else 0) | (_IMU_FLAG_FAULT if imu.fault else 0)
+    return _IMU.pack(
+        _wire_int("robot_time_s", imu.robot_time_s, _MILLI, 0, 0xFFFFFFFF),
+        _wire_int("window_s", imu.window_s, _MILLI, 0, 0xFFFF),
+        _wire_int("gyro_z_rad_s", imu.gyro_z_rad_s, _MILLI, -0x8000, 0x7FFF),
+        _wire_int("accel_x_m_s2", imu.accel_x_m_s2, _MILLI, -0x8000, 0x7FFF),
+        _wire_int("accel_y_m_s2", imu.accel_y_m_s2, _MILLI, -0x8000, 0x7FFF),
+        _wire_int("samples", imu.samples, _UNIT, 0, 0xFFFF),
+        flags,
+        0,
+    )
+
+
+def _decode_imu(payload: bytes) -> Message:
+    t_ms, window_ms, gyro, accel_x, accel_y, samples, flags, reserved = _IMU.unpack(payload)
+    if reserved != 0:
+        raise PayloadError(f"IMU reserved byte is {reserved}, not 0")
+    if flags & ~(_IMU_FLAG_SATURATED | _IMU_FLAG_FAULT):
+        raise PayloadError(f"IMU flags 0x{flags:02x} set bits beyond bit1")
+    return Imu(
+        robot_time_s=t_ms / _MILLI,
+        window_s=window_ms / _MILLI,
+        gyro_z_rad_s=gyro / _MILLI,
+        accel_x_m_s2=accel_x / _MILLI,
+        accel_y_m_s2=accel_y / _MILLI,
+        samples=samples,
+        saturated=bool(flags & _IMU_FLAG_SATURATED),
+        fault=bool(flags & _IMU_FLAG_FAULT),
     )
 
 
@@ -266,10 +320,12 @@ _DECODERS: dict[int, Callable[[bytes], Message]] = {
     TYPE_GET_STATE: lambda payload: GetState(),
     TYPE_PING: lambda payload: Ping(),
     TYPE_SET_WATCHDOG: _decode_set_watchdog,
+    TYPE_GET_IMU: lambda payload: GetImu(),
     TYPE_ACK: _decode_ack,
     TYPE_STATE: _decode_state,
     TYPE_INFO: _decode_info,
     TYPE_ERROR: _decode_error,
+    TYPE_IMU: _decode_imu,
 }
 
 
@@ -289,8 +345,11 @@ class FrameDecoder:
     that partial frame is dropped and the bytes it had swallowed are searched again.
     """
 
-    def __init__(self, accepts: Direction) -> None:
-        self._lengths = PAYLOAD_LENGTHS[accepts]
+    def __init__(self, accepts: Direction, version: str = "1.1") -> None:
+        lengths = PAYLOAD_LENGTHS[accepts]
+        if version == "1":
+            lengths = {t: n for t, n in lengths.items() if t not in VERSION_1_1_TYPES}
+        self._lengths = lengths
         self._buffer = bytearray()
         self._last_data_s = 0.0
 
@@ -364,17 +423,26 @@ class FrameDecoder:
 
 
 class DuRoboCodec:
-    """The DU ROBO v1 wire format behind the :class:`~mactrack.driver.messages.Codec` interface."""
+    """The DU ROBO wire format behind the :class:`~mactrack.driver.messages.Codec` interface,
+    of protocol ``version`` ``"1.1"`` (default) or ``"1"`` (without GET_IMU and IMU)."""
 
     encoder_modulus = 1 << 16
     clock_modulus_s = (1 << 32) / _MILLI
     wheel_speed_limit_rad_s = 0x7FFF / _MILLI
 
+    def __init__(self, version: str = "1.1") -> None:
+        if version not in VERSIONS:
+            raise ValueError(f"version: got {version!r}; expected one of {', '.join(VERSIONS)}")
+        self.version = version
+
     def encode(self, message: Message, seq: int) -> bytes:
-        """The frame carrying ``message`` with ``seq``; ValueError if the wire cannot hold it."""
+        """The frame carrying ``message`` with ``seq``; ValueError if the wire cannot hold it
+        (or, for version 1, if the message is of version 1.1)."""
         type_code, payload = encode_payload(message)
+        if self.version == "1" and type_code in VERSION_1_1_TYPES:
+            raise ValueError(f"message: got {message!r}; version 1 of the protocol has no such")
         return encode_frame(type_code, seq, payload)
 
     def decoder(self, accepts: Direction) -> FrameDecoder:
         """A fresh stream decoder for the messages travelling in direction ``accepts``."""
-        return FrameDecoder(accepts)
+        return FrameDecoder(accepts, self.version)

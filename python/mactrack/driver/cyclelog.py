@@ -47,10 +47,16 @@ CYCLE_FIELDS = (
     "solve_status",
     "solve_iterations",
     "solve_residual",
+    # the IMU's reply of the cycle (protocol 1.1; empty on a robot without one)
+    "imu_window_s",
+    "gyro_z_rad_s",
+    "accel_x_m_s2",
+    "accel_y_m_s2",
+    "imu_samples",
 )
 #: Columns that are not floats, and what they are.
 _TEXT_FIELDS = frozenset({"event", "solve_status"})
-_INT_FIELDS = frozenset({"k", "ack", "solve_iterations"})
+_INT_FIELDS = frozenset({"k", "ack", "solve_iterations", "imu_samples"})
 _BOOL_FIELDS = frozenset({"from_fix", "saturated"})
 
 

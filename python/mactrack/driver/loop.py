@@ -3,7 +3,10 @@
 Cycle ``k`` is due at ``t0 + k T``.  It reads STATE, fuses it into the pose of H
 (:mod:`mactrack.driver.odometry`), asks the controller for ``(v, w)`` towards the reference at
 ``(k + sigma) T`` (seed eq. 20-25), turns that into wheel speeds with the robot's ``r`` and
-``l`` (seed eq. 2-3), scales them into the robot's limit and sends SET_WHEELS.
+``l`` (seed eq. 2-3), scales them into the robot's limit and sends SET_WHEELS. On a robot with
+an IMU (protocol 1.1, probed at connect) each cycle also reads IMU after STATE and hands the
+controller its means over the last period when the window holds data and lasted about one
+period (``imu``); a robot without one (ERROR code 2 at connect) is run as before.
 
 Deadline accounting: a cycle's lateness is how long after its due time it started; a cycle is
 late when it finished after the next one was due; when a whole period was missed the loop
@@ -64,9 +67,11 @@ class Controller(Protocol):
         eta: float | None = None,
         odometry: tuple[float, float] | None = None,
         has_position: bool = True,
+        imu: tuple[float, float, float] | None = None,
     ) -> tuple[float, float]:
         """``(v [m/s], w [rad/s])`` for the measured ``pose`` ``[x, y, theta]``, with the
-        wheels' ``odometry`` over the last period and whether the pose came from a fix."""
+        wheels' ``odometry`` over the last period, whether the pose came from a fix and the
+        IMU's means ``(gyro_z, accel_x, accel_y)`` over the last period, if any."""
         ...
 
     @property
@@ -138,6 +143,11 @@ class RunSummary:
     clipped_acks: int = 0
     watchdog_trips: int = 0
     fix_cycles: int = 0
+    #: Whether the robot has an IMU (it answered GET_IMU at connect).
+    has_imu: bool = False
+    #: Cycles whose IMU means reached the controller; cycles without an IMU reply.
+    imu_cycles: int = 0
+    missed_imus: int = 0
     #: How long handing each cycle's row to the logs took the loop [s].
     log_write_s: list[float] = field(default_factory=list)
     #: How long writing each row to every log took the log thread [s].
@@ -197,6 +207,11 @@ class RunSummary:
             f"{self.clipped_acks} clipped by the robot, {self.watchdog_trips} STATEs with the "
             f"watchdog tripped; position fixes in {self.fix_cycles} cycles",
         ]
+        if self.has_imu:
+            lines.append(
+                f"  IMU: its means reached the controller in {self.imu_cycles} cycles; "
+                f"cycles without an IMU reply {self.missed_imus}"
+            )
         if self.log_write_s:
             loop_us = np.asarray(self.log_write_s) * 1e6
             thread_us = np.asarray(self.log_thread_s or [math.nan]) * 1e6
@@ -295,6 +310,7 @@ class MacLoop:
         robot = self.robot
         info = robot.connect(settings.watchdog_periods * settings.period_s)
         self.summary.info = info
+        self.summary.has_imu = bool(robot.has_imu)
         estimator = PoseEstimator(
             info, settings.declination_rad, robot.codec.encoder_modulus, robot.codec.clock_modulus_s
         )
@@ -365,13 +381,21 @@ class MacLoop:
             np.array([t_s, t_s + (sigma - 1) * period_s, t_s + sigma * period_s])
         )
         pose = np.array([estimate.x_m, estimate.y_m, estimate.yaw_rad])
-        command = self.controller.step(
-            pose,
-            reference[1],
-            reference[2],
-            odometry=(estimate.v_m_s, estimate.w_rad_s),
-            has_position=estimate.from_fix,
-        )
+        odometry = (estimate.v_m_s, estimate.w_rad_s)
+        if self.robot.has_imu:
+            imu = self._read_imu(row, k)
+            command = self.controller.step(
+                pose,
+                reference[1],
+                reference[2],
+                odometry=odometry,
+                has_position=estimate.from_fix,
+                imu=imu,
+            )
+        else:
+            command = self.controller.step(
+                pose, reference[1], reference[2], odometry=odometry, has_position=estimate.from_fix
+            )
         v_m_s, w_rad_s = (float(u) for u in command)
         self._record_pose(row, state.robot_time_s, estimate, reference[0], t_s)
         self._record_step(row)
@@ -394,6 +418,27 @@ class MacLoop:
         row["ack"] = int(status)
         self._finish_row(row, "ok", start_s, due_s)
         self._account_ack(status)
+
+    def _read_imu(self, row: dict[str, Any], k: int) -> tuple[float, float, float] | None:
+        """IMU after STATE, into the row; its means for the controller when they hold data over
+        a window of about one period (not the first cycle's, which began at connect)."""
+        try:
+            reading = self.robot.read_imu()
+        except NoReplyError:
+            self.summary.missed_imus += 1
+            return None
+        row.update(
+            imu_window_s=reading.window_s,
+            gyro_z_rad_s=reading.gyro_z_rad_s,
+            accel_x_m_s2=reading.accel_x_m_s2,
+            accel_y_m_s2=reading.accel_y_m_s2,
+            imu_samples=reading.samples,
+        )
+        period_s = self.settings.period_s
+        if k == 0 or not reading.usable or abs(reading.window_s - period_s) > 0.5 * period_s:
+            return None
+        self.summary.imu_cycles += 1
+        return (reading.gyro_z_rad_s, reading.accel_x_m_s2, reading.accel_y_m_s2)
 
     def _wheel_command(self, v_m_s: float, w_rad_s: float) -> tuple[float, float, bool]:
         """Wheel speeds for ``(v, w)`` within the robot's limit; CommandError if not finite."""

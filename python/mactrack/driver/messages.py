@@ -88,8 +88,13 @@ class SetWatchdog:
     timeout_s: float
 
 
-Request = SetWheels | Stop | GetState | Ping | SetWatchdog
-REQUEST_TYPES: tuple[type, ...] = (SetWheels, Stop, GetState, Ping, SetWatchdog)
+@dataclass(frozen=True, slots=True)
+class GetImu:
+    """GET_IMU (version 1.1): ask for the IMU's means since the previous GET_IMU."""
+
+
+Request = SetWheels | Stop | GetState | Ping | SetWatchdog | GetImu
+REQUEST_TYPES: tuple[type, ...] = (SetWheels, Stop, GetState, Ping, SetWatchdog, GetImu)
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,6 +132,30 @@ class State(NamedTuple):
     right_speed_rad_s: float
 
 
+class Imu(NamedTuple):
+    """IMU (version 1.1): the means over the window since the previous GET_IMU of the yaw rate
+    and of the acceleration of H in the body frame (x forward, y left), gravity removed
+    (protocol, "Version 1.1: the optional IMU").
+
+    ``samples`` is how many IMU samples the window holds (0: no data, the means are 0);
+    ``saturated`` and ``fault`` are the flags' bit0 and bit1.
+    """
+
+    robot_time_s: float
+    window_s: float
+    gyro_z_rad_s: float
+    accel_x_m_s2: float
+    accel_y_m_s2: float
+    samples: int
+    saturated: bool
+    fault: bool
+
+    @property
+    def usable(self) -> bool:
+        """Whether the means hold data: samples in the window, neither saturated nor faulty."""
+        return self.samples > 0 and not self.saturated and not self.fault
+
+
 @dataclass(frozen=True, slots=True)
 class Info:
     """INFO: the robot's identity and geometry, answered to PING."""
@@ -145,7 +174,7 @@ class ErrorReply:
     code: ErrorCode
 
 
-Reply = Ack | State | Info | ErrorReply
+Reply = Ack | State | Info | ErrorReply | Imu
 Message = Request | Reply
 
 

@@ -5,6 +5,10 @@ echoes it counts (protocol, "Frame").  A request is sent at most ``1 + retries``
 time waiting ``reply_timeout_s`` for its reply; an ERROR echoing the seq (the robot dropped the
 frame) is retried at once.  Used as a context manager the client always sends STOP on the way
 out, whatever ended the block.
+
+Version 1.1: :meth:`DuRobo.connect` probes once for an IMU with GET_IMU; a robot of version 1,
+or one without an IMU, answers ERROR code 2 and the client then never asks again
+(:attr:`DuRobo.has_imu` is False).
 """
 
 from __future__ import annotations
@@ -27,8 +31,11 @@ from mactrack.driver.messages import (
     AckStatus,
     Codec,
     Direction,
+    ErrorCode,
     ErrorReply,
+    GetImu,
     GetState,
+    Imu,
     Info,
     Message,
     Ping,
@@ -92,6 +99,8 @@ def _answers(message: Message, request: Request) -> TypeGuard[Reply]:
         return isinstance(message, State)
     if isinstance(request, Ping):
         return isinstance(message, Info)
+    if isinstance(request, GetImu):
+        return isinstance(message, Imu)
     return isinstance(message, Ack) and message.acked is type(request)
 
 
@@ -123,6 +132,8 @@ class DuRobo:
         #: Monotonic time of the last valid reply, None before the first one.
         self.last_reply_s: float | None = None
         self._info: Info | None = None
+        #: Whether the robot answered GET_IMU at connect (protocol 1.1), None before connect.
+        self.has_imu: bool | None = None
         self._seq = _LAST_SEQ
         self._decoder = self.codec.decoder(Direction.ROBOT_TO_HOST)
         try:
@@ -152,7 +163,8 @@ class DuRobo:
         return min(self.info.wheel_speed_max_rad_s, self.codec.wheel_speed_limit_rad_s)
 
     def connect(self, watchdog_s: float) -> Info:
-        """PING, check INFO, stop the motors, set the watchdog to ``watchdog_s``; returns INFO."""
+        """PING, check INFO, stop the motors, set the watchdog to ``watchdog_s``, probe for an
+        IMU (GET_IMU, once: :attr:`has_imu`); returns INFO."""
         self._serial.reset_input_buffer()
         reply = self._transact(Ping())
         assert isinstance(reply, Info)
@@ -169,6 +181,29 @@ class DuRobo:
         self._info = reply
         self.stop()
         self.set_watchdog(watchdog_s)
+        self.has_imu = self._probe_imu()
+        return reply
+
+    def _probe_imu(self) -> bool:
+        """GET_IMU once: True when the robot answers IMU, False when it answers ERROR code 2
+        (a version-1 robot, or one without an IMU) or the codec cannot carry GET_IMU. The
+        reply's means are dropped: the first window of :meth:`read_imu` starts now."""
+        try:
+            self.codec.encode(GetImu(), 0)
+        except ValueError:
+            return False
+        reply = self._transact(GetImu(), unknown_type_ends=True)
+        return isinstance(reply, Imu)
+
+    def read_imu(self) -> Imu:
+        """GET_IMU -> IMU: the means since the previous GET_IMU (a robot with an IMU only)."""
+        if not self.has_imu:
+            raise LinkError(
+                f"port {self.port!r}: the robot has no IMU (it answered GET_IMU "
+                "with ERROR code 2 at connect)"
+            )
+        reply = self._transact(GetImu())
+        assert isinstance(reply, Imu)
         return reply
 
     def set_watchdog(self, timeout_s: float) -> None:
@@ -229,8 +264,9 @@ class DuRobo:
         self._seq = _FIRST_SEQ if self._seq >= _LAST_SEQ else self._seq + 1
         return self._seq
 
-    def _transact(self, request: Request) -> Reply:
-        """Send ``request`` until its reply comes, at most ``1 + retries`` times."""
+    def _transact(self, request: Request, unknown_type_ends: bool = False) -> Reply:
+        """Send ``request`` until its reply comes, at most ``1 + retries`` times; with
+        ``unknown_type_ends`` an ERROR code 2 (unknown type) is the answer, not retried."""
         self.stats.requests += 1
         attempts = 1 + self.retries
         for _ in range(attempts):
@@ -242,6 +278,11 @@ class DuRobo:
                 self.stats.timeouts += 1
             elif isinstance(reply, ErrorReply):
                 self.stats.error_replies += 1
+                if unknown_type_ends and reply.code == ErrorCode.UNKNOWN_TYPE:
+                    # the answer of a robot that does not know the request: a valid reply
+                    self.stats.replies += 1
+                    self.last_reply_s = time.monotonic()
+                    return reply
             else:
                 return reply
         raise NoReplyError(

@@ -1,6 +1,8 @@
 """The DU ROBO's behaviour: what it does with each request and what it answers.
 
-Follows docs/protocol.md, "Behaviour of the robot": wheel speeds beyond the limit are
+Follows docs/protocol.md, "Behaviour of the robot" (version 1.1 with ``imu``: GET_IMU answers
+the IMU's means since the previous one; without an IMU it is answered with ERROR code 2, and a
+robot of ``protocol = "1"`` does not know it at all): wheel speeds beyond the limit are
 clipped and ACKed with status 1; with the motors disabled by a fault, SET_WHEELS is ACKed with
 status 2 and ignored; the watchdog (default 300 ms) stops the motors when no SET_WHEELS came
 within its timeout, and its flag stays set until the next SET_WHEELS.  Time is the host's
@@ -18,6 +20,9 @@ import numpy as np
 from mactrack.driver.messages import (
     Ack,
     AckStatus,
+    ErrorCode,
+    ErrorReply,
+    GetImu,
     GetState,
     Info,
     Message,
@@ -29,6 +34,7 @@ from mactrack.driver.messages import (
     Stop,
 )
 from mactrack.emulator.faults import FaultSpec
+from mactrack.emulator.imu import EmulatedImu, ImuSpec
 from mactrack.emulator.physics import RobotPhysics, RobotSpec
 from mactrack.emulator.sensors import Sensors, SensorSpec
 
@@ -46,8 +52,16 @@ class EmulatorSpec:
     watchdog_s: float = DEFAULT_WATCHDOG_S
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     seed: int = 0
+    #: The robot's IMU (protocol 1.1), None without one.
+    imu: ImuSpec | None = None
+    #: The protocol version the robot speaks: "1.1", or "1" (it knows no GET_IMU).
+    protocol: str = "1.1"
 
     def __post_init__(self) -> None:
+        if self.protocol not in ("1", "1.1"):
+            raise ValueError(f"protocol: got {self.protocol!r}; expected '1' or '1.1'")
+        if self.protocol == "1" and self.imu is not None:
+            raise ValueError("imu: a robot of protocol version 1 has no IMU; expected None")
         if not (math.isfinite(self.watchdog_s) and self.watchdog_s >= 0.0):
             raise ValueError(f"watchdog_s: got {self.watchdog_s!r}; expected a time >= 0 s")
         if not all(math.isfinite(value) for value in self.start_pose):
@@ -82,6 +96,11 @@ class DuRoboDevice:
         rng = np.random.default_rng(spec.seed)
         self.physics = RobotPhysics(spec.robot, eta_m_s, spec.start_pose)
         self._sensors = Sensors(spec.sensors, self.physics, encoder_modulus, rng)
+        self._imu = (
+            EmulatedImu(spec.imu, self.physics, np.random.default_rng([spec.seed, 2]))
+            if spec.imu is not None
+            else None
+        )
         self._start_s = start_s
         self._clock_modulus_s = clock_modulus_s
         self.watchdog_s = spec.watchdog_s
@@ -122,6 +141,10 @@ class DuRoboDevice:
             return self.state()
         if isinstance(request, Ping):
             return self.info()
+        if isinstance(request, GetImu):
+            if self._imu is None:
+                return ErrorReply(ErrorCode.UNKNOWN_TYPE)
+            return self._imu.read(self.robot_time_s())
         raise TypeError(f"request: got {request!r}; expected a host -> robot message")
 
     def _set_wheels(self, request: SetWheels, now_s: float) -> AckStatus:

@@ -81,6 +81,9 @@ class RobotPhysics:
         self.state: NDArray[np.float64] = np.zeros(7)
         self.state[_POSE] = start_pose
         self.command_rad_s: NDArray[np.float64] = np.zeros(2)
+        #: The integrals since the start of ``w eta`` [m/s] and ``w v`` [m/s] (Simpson's rule
+        #: over each step), what an IMU's window means need (:mod:`mactrack.emulator.imu`).
+        self.turn_integrals = (0.0, 0.0)
 
     @property
     def pose(self) -> tuple[float, float, float]:
@@ -136,6 +139,7 @@ class RobotPhysics:
         pose = self.state[_POSE]
         speeds = self.state[_SPEEDS]
         angles = self.state[_ANGLES]
+        turn_eta, turn_v = self.turn_integrals
         for _ in range(steps):
             mean = speeds + mean_closed * (command - speeds)
             middle = speeds + half_closed * (command - speeds)
@@ -147,9 +151,12 @@ class RobotPhysics:
                 self._acting_eta(t + h, end),
             )
             pose = plant_step(pose, (v, w), etas, h)
+            turn_eta += h * w * (etas[0] + 4.0 * etas[1] + etas[2]) / 6.0
+            turn_v += h * w * v
             angles = angles + h * mean
             speeds = end
             t += h
         # one new array, so that a reader in another thread sees one consistent state
         self.state = np.concatenate([pose, speeds, angles])
+        self.turn_integrals = (turn_eta, turn_v)
         self.time_s = time_s

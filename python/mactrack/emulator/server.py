@@ -67,7 +67,7 @@ class PtyServer:
         truth_log: TextIO | None = None,
         codec: Codec | None = None,
     ) -> None:
-        self.codec: Codec = codec if codec is not None else DuRoboCodec()
+        self.codec: Codec = codec if codec is not None else DuRoboCodec(spec.protocol)
         self.start_s = time.monotonic()
         self.device = DuRoboDevice(
             spec, eta_m_s, self.start_s, self.codec.encoder_modulus, self.codec.clock_modulus_s
