@@ -11,7 +11,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from bagread import read_topics
 from numpy.typing import NDArray
+from test_commands import START_POSE, finish, start_run
 
 from mactrack.driver.codec import DuRoboCodec, encode_frame
 from mactrack.driver.cyclelog import CycleLog, read_cycle_log
@@ -187,3 +189,28 @@ def test_a_version_1_robot_with_an_imu_is_refused() -> None:
     with pytest.raises(ValueError, match="protocol version 1 has no IMU"):
         EmulatorSpec(protocol="1", imu=ImuSpec())
     assert math.isfinite(ImuSpec().accel_noise_m_s2)
+
+
+def test_mactrack_run_fuses_the_imu_and_logs_it_in_the_log_and_the_bag(
+    emulator: Emulator, config: Path, tmp_path: Path
+) -> None:
+    """``mactrack run`` with the MAC controller on a 1.1 robot with an IMU that skids at
+    0.03 m/s: every cycle's IMU reply is in the log and in the bag's ``/diagnostics``, and the
+    estimate of the skid finds the emulator's."""
+    imu = ImuSpec(gyro_bias_rad_s=BIAS_G, accel_bias_m_s2=(BIAS_AX, BIAS_AY))
+    server = emulator(EmulatorSpec(start_pose=START_POSE, imu=imu, seed=7), eta_m_s=lambda t: ETA)
+    bag, log = tmp_path / "run-bag", tmp_path / "run.csv"
+    arguments = ["--duration", "4", "--log", str(log), "--bag", str(bag)]
+    returncode, stdout, stderr = finish(start_run(server.port, config, *arguments))
+    assert returncode == 0, stderr
+    assert "IMU: its means reached the controller in" in stdout
+    rows = [row for row in read_cycle_log(log) if row["event"] == "ok"]
+    assert len(rows) >= 30 and all(row["imu_samples"] for row in rows)
+    topics = read_topics(bag)
+    logged = {}
+    for _, array in topics["/diagnostics"]:
+        values = {kv.key: kv.value for kv in array.status[0].values}
+        logged[float(values["lateness_s"])] = float(values["gyro_z_rad_s"])
+    assert [logged[row["lateness_s"]] for row in rows] == [row["gyro_z_rad_s"] for row in rows]
+    late = [row["eta_m_s"] for row in rows[-10:]]
+    assert abs(float(np.mean(late)) - ETA) < 0.015

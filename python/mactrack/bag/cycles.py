@@ -3,7 +3,8 @@ as ROS 2 messages: sinks with the interface of :class:`~mactrack.driver.cyclelog
 to a bag (:func:`cycle_bag`) or to any :class:`~mactrack.bag.writer.TopicWriter`.
 
 Each row is stamped with the robot's clock (``robot_time_s`` of its STATE); a cycle without
-STATE gets the last robot time carried on by whole periods. Per row: ``/diagnostics`` always;
+STATE gets the last robot time carried on by whole periods. Per row: ``/diagnostics`` always
+(with the IMU's means and window when the robot has one, protocol 1.1);
 ``/mactrack/pose`` and ``/mactrack/reference`` when the cycle had a pose; ``/cmd_vel``,
 ``/odom`` and ``/mactrack/skid`` when it computed a command. ``/mactrack/path`` is written
 once, with the first row, its poses stamped on the same clock.
@@ -25,6 +26,10 @@ from mactrack.bag.writer import (
     diagnostic_level,
     seconds_to_ns,
 )
+
+
+#: The IMU's columns of a cycle row that ``/diagnostics`` carries (protocol 1.1).
+_IMU_KEYS = ("imu_window_s", "gyro_z_rad_s", "accel_x_m_s2", "accel_y_m_s2")
 
 
 class CycleTopics:
@@ -65,21 +70,24 @@ class CycleTopics:
         bag = self._bag
         stamp_ns = self._stamp_ns(row["k"], row["robot_time_s"])
         status = row["solve_status"]
+        values = [
+            ("event", row["event"]),
+            ("solve_status", status or ""),
+            (
+                "iterations",
+                "" if row["solve_iterations"] is None else str(row["solve_iterations"]),
+            ),
+            ("residual", _number(row["solve_residual"])),
+            ("lateness_s", _number(row["lateness_s"])),
+            ("work_s", _number(row["work_s"])),
+        ]
+        if row.get("imu_window_s") is not None:
+            values += [(key, _number(row[key])) for key in _IMU_KEYS]
         bag.diagnostics(
             stamp_ns,
             diagnostic_level(row["event"], status),
             status if row["event"] == "ok" and status else row["event"],
-            [
-                ("event", row["event"]),
-                ("solve_status", status or ""),
-                (
-                    "iterations",
-                    "" if row["solve_iterations"] is None else str(row["solve_iterations"]),
-                ),
-                ("residual", _number(row["solve_residual"])),
-                ("lateness_s", _number(row["lateness_s"])),
-                ("work_s", _number(row["work_s"])),
-            ],
+            values,
         )
         if row["x_m"] is None:
             return
