@@ -27,7 +27,6 @@ from mactrack.bag.writer import (
     seconds_to_ns,
 )
 
-
 #: The IMU's columns of a cycle row that ``/diagnostics`` carries (protocol 1.1).
 _IMU_KEYS = ("imu_window_s", "gyro_z_rad_s", "accel_x_m_s2", "accel_y_m_s2")
 
