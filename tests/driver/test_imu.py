@@ -5,6 +5,7 @@ robot (which answers GET_IMU with ERROR code 2) run exactly as before."""
 from __future__ import annotations
 
 import math
+import signal
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 from bagread import read_topics
 from numpy.typing import NDArray
+from pty_support import mactrack_cli
 from test_commands import START_POSE, finish, start_run
 
 from mactrack.driver.codec import DuRoboCodec, encode_frame
@@ -214,3 +216,46 @@ def test_mactrack_run_fuses_the_imu_and_logs_it_in_the_log_and_the_bag(
     assert [logged[row["lateness_s"]] for row in rows] == [row["gyro_z_rad_s"] for row in rows]
     late = [row["eta_m_s"] for row in rows[-10:]]
     assert abs(float(np.mean(late)) - ETA) < 0.015
+
+
+@pytest.mark.parametrize(
+    ("arguments", "has_imu"),
+    [(["--imu", "--imu-bias", "0.01", "0.02", "-0.03"], True), (["--protocol", "1"], False)],
+)
+def test_mactrack_emulate_serves_a_robot_with_an_imu_or_of_version_1(
+    tmp_path: Path, arguments: list[str], has_imu: bool
+) -> None:
+    link = tmp_path / "robot"
+    process = mactrack_cli("emulate", "--link", str(link), *arguments)
+    try:
+        assert process.stdout is not None
+        assert process.stdout.readline().startswith(f"emulating a DU ROBO on {link}")
+        with DuRobo(str(link)) as robot:
+            robot.connect(watchdog_s=0.3)
+            assert robot.has_imu is has_imu
+            if has_imu:
+                reading = robot.read_imu()
+                # standing still: the biases, within the noise of a short window
+                assert reading.samples > 0
+                assert reading.gyro_z_rad_s == pytest.approx(0.01, abs=0.02)
+    finally:
+        process.send_signal(signal.SIGTERM)
+        returncode, _, _ = finish(process)
+    assert returncode == 0
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--protocol", "1", "--imu"], "--protocol 1: a version-1 robot has no IMU"),
+        (["--imu-bias", "0.1", "0.2"], "argument --imu-bias: expected 3 arguments"),
+        (["--protocol", "2"], "argument --protocol: invalid choice: '2'"),
+    ],
+)
+def test_mactrack_emulate_rejects_bad_imu_arguments(
+    tmp_path: Path, arguments: list[str], message: str
+) -> None:
+    process = mactrack_cli("emulate", "--link", str(tmp_path / "robot"), *arguments)
+    returncode, _, stderr = finish(process)
+    assert returncode == 2
+    assert message in stderr and "Traceback" not in stderr
