@@ -2,9 +2,9 @@
 continuously, integrated by RK4 over ``substeps`` per sampling period (in the Rust core), with
 an input delay and the robot's own limits (:class:`~mactrack.kinematics.CommandLine`) and, with
 ``[plant] wheel_time_constant``, wheels whose speeds follow the command with a first-order lag.
-Its wheel encoders report the mean speeds the wheels turned over each period, its IMU the true
-means of :func:`~mactrack.imu.window_means` (to which :class:`~mactrack.imu.SimulatedImu` adds
-the sensor's errors).
+Its wheel encoders report the mean speeds the wheels turned over each period; with
+``[sensors.imu]`` its IMU the true means of :func:`~mactrack.imu.window_means` (to which
+:class:`~mactrack.imu.SimulatedImu` adds the sensor's errors).
 
 The skid acts with the robot's motion (:func:`~mactrack.skid.skid_share`): in full while the
 faster wheel's rim moves at ``[skid] full_speed`` or more, in proportion below, not at all at
@@ -38,6 +38,8 @@ class Plant:
         self._wheels = (0.0, 0.0)
         self._odometry: tuple[float, float] | None = None
         self._imu: ImuMeans | None = None
+        #: Only a robot with an IMU (``[sensors.imu]``) works out its means.
+        self._with_imu = config.sensors is not None and config.sensors.imu is not None
         #: H's body-frame velocity (forward, left) at the end of the last period.
         self._velocity: tuple[float, float] | None = None
         self._eta = skid.eta(np.arange(config.steps + 1) * self.period)
@@ -64,7 +66,8 @@ class Plant:
         return self._odometry
 
     def imu(self) -> ImuMeans | None:
-        """The true IMU means over the last period (None before the first)."""
+        """The true IMU means over the last period (None before the first, or on a robot
+        without ``[sensors.imu]``)."""
         return self._imu
 
     def apply(self, k: int, command: tuple[float, float]) -> tuple[float, float]:
@@ -73,12 +76,8 @@ class Plant:
         applied = self._commands.send(command)
         share = skid_share(rim_speed(*applied, self.robot.axle_length), self.full_speed)
         eta_samples = share * self._eta_samples[k]
-        before = self.state
+        before, wheels = self.state, self._wheels
         if self.wheel_time_constant > 0:
-            # the lag's exact speeds at the times of eta_samples
-            times = np.linspace(0.0, self.period, len(eta_samples))
-            decay = np.exp(-times / self.wheel_time_constant)[:, None]
-            speeds = np.asarray(applied) + (np.asarray(self._wheels) - np.asarray(applied)) * decay
             self.state, self._wheels, self._odometry = lagged_plant_step(
                 self.state,
                 self._wheels,
@@ -88,13 +87,32 @@ class Plant:
                 self.wheel_time_constant,
             )
         else:
-            speeds = np.tile(np.asarray(applied, dtype=float), (len(eta_samples), 1))
             self.state = plant_step(self.state, applied, eta_samples, self.period)
             self._odometry = applied
+        if self._with_imu:
+            self._imu = self._imu_means(before, wheels, applied, eta_samples)
+        return applied
+
+    def _imu_means(
+        self,
+        before: FloatArray,
+        wheels: tuple[float, float],
+        applied: tuple[float, float],
+        eta_samples: FloatArray,
+    ) -> ImuMeans:
+        """The true IMU means of the period just run from ``before`` with the wheels at
+        ``wheels``, the command ``applied`` and the skid ``eta_samples``."""
+        if self.wheel_time_constant > 0:
+            # the lag's exact speeds at the times of eta_samples
+            times = np.linspace(0.0, self.period, len(eta_samples))
+            decay = np.exp(-times / self.wheel_time_constant)[:, None]
+            speeds = np.asarray(applied) + (np.asarray(wheels) - np.asarray(applied)) * decay
+        else:
+            speeds = np.tile(np.asarray(applied, dtype=float), (len(eta_samples), 1))
         velocity = np.column_stack([speeds[:, 0], -eta_samples])
         start = self._velocity if self._velocity is not None else tuple(velocity[0])
         self._velocity = (float(velocity[-1, 0]), float(velocity[-1, 1]))
-        self._imu = window_means(
+        return window_means(
             float(self.state[2] - before[2]),
             start,
             self._velocity,
@@ -102,4 +120,3 @@ class Plant:
             velocity,
             self.period,
         )
-        return applied
