@@ -77,15 +77,26 @@ def test_a_held_turn_reads_its_yaw_rate_and_the_acceleration_of_h(friction: floa
         assert eta1 > 0.03
 
 
-def test_a_short_noisy_loop_with_the_imu_is_not_worse_than_ignoring_the_skid() -> None:
-    case = PHYSICS_CASES["fig8-fast-noisy-imu"]
-    config = case.config().with_changes(
-        {"sim": {"duration": 16.0}, "metrics": {"settle_time": 6.0}}
+def test_a_short_noisy_loop_with_the_imu_on_friction_0_1_is_not_worse_than_ignoring() -> None:
+    """fig8-flying (40 s lap) through 5 mm / 0.5 deg sensors with the IMU of
+    fig8-fast-noisy-imu, on a floor of friction 0.1, over a lap after the settling time: the
+    estimate is not lost and leaves no more error than ignoring the skid."""
+    imu_case = PHYSICS_CASES["fig8-fast-noisy-imu"].config()
+    config = (
+        PHYSICS_CASES["fig8-flying"]
+        .config()
+        .with_changes(
+            {
+                "sensors": imu_case.to_dict()["sensors"],
+                "sim": {"duration": 50.0},
+            }
+        )
     )
+    assert config.sensors is not None and config.sensors.imu is not None
     settled = {}
     for skid in ("ignore", "estimate"):
         result = simulate_physics(
-            config.with_changes({"controller": {"skid": skid}}), 1.0, rolling_start=True
+            config.with_changes({"controller": {"skid": skid}}), 0.1, rolling_start=True
         )
         assert result.metrics["solver_failures"] == 0
         assert result.imu is not None and np.isfinite(result.imu[1:]).all()

@@ -90,7 +90,8 @@ class EmulatedImu:
     def read(self, robot_time_s: float) -> Imu:
         """The IMU reply for the window ending now, at the robot clock ``robot_time_s``."""
         window_s, *true = self.true_means()
-        samples = min(math.floor(window_s * self.spec.sample_rate_hz), 0xFFFF)
+        # the samples taken in the window (a hair of slack for the clock's rounding)
+        samples = min(math.floor(window_s * self.spec.sample_rate_hz + 1e-6), 0xFFFF)
         if samples == 0:
             return Imu(robot_time_s, window_s, 0.0, 0.0, 0.0, 0, False, False)
         spec = self.spec
