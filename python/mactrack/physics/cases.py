@@ -6,6 +6,9 @@ read by :func:`mactrack.config.load_config` like the scenarios) with the way the
 - ``fig8-rest``: the standard figure-eight from the seed's start, at rest and 15 deg off;
 - ``fig8-fast-noisy`` and ``fig8-fast-noisy-imu`` (run when named, ``--case``): fig8-fast-flying
   through noisy sensors, without and with an IMU at H.
+
+Beside them, not run by default: ``fig8-fast-traction.toml``, the 24 s figure-eight timed by
+the traction for friction 0.05 (``mactrack physics --config`` it, docs/physics.md).
 """
 
 from __future__ import annotations
