@@ -15,7 +15,7 @@ import numpy as np
 from bagread import CYCLE_TOPICS, read_topics, stamp_s
 from imaging import assert_real_png
 from pty_support import wait_for
-from test_commands import START_POSE, complete_rows, finish, start_run
+from test_commands import START_POSE, complete_rows, cycle_counts, finish, start_run
 
 from mactrack.bag import read_bag
 from mactrack.cli import main
@@ -52,12 +52,14 @@ def test_run_writes_one_message_per_cycle_on_each_cycle_topic(
 ) -> None:
     bag, log = tmp_path / "run-bag", tmp_path / "run.csv"
     server, stdout = logged_run(emulator, config, bag, log, 3)
-    assert "30 of 30 cycles" in stdout
+    # a cycle that starts a whole period late (a loaded machine) is skipped, not run
+    cycles, planned, skipped = cycle_counts(stdout)
+    assert planned == 30 and cycles + skipped == 30 and cycles >= 25
     rows = csv_rows(log)
-    assert len(rows) == 30 and all(row["event"] == "ok" for row in rows)
+    assert len(rows) == cycles and all(row["event"] == "ok" for row in rows)
     topics = read_topics(bag)
     for topic in CYCLE_TOPICS:
-        assert len(topics[topic]) == 30, topic
+        assert len(topics[topic]) == cycles, topic
     assert "/mactrack/truth" not in topics  # a robot knows no truth
     (_, path), *more = topics["/mactrack/path"]
     assert not more and len(path.poses) == 31

@@ -175,7 +175,7 @@ def test_figure_eight_through_the_emulator_with_skid_and_garbage(
         truth[round(sample["robot_time_s"] * 1000)] = (sample["x_m"], sample["y_m"])
     with log_path.open() as file:
         rows = list(csv.DictReader(file))
-    cycles, planned, skipped = _cycle_counts(stdout)
+    cycles, planned, skipped = cycle_counts(stdout)
     # one row per cycle run; a cycle that started a whole period late is skipped, not run
     assert planned == 120 and len(rows) == cycles and cycles + skipped == 120
     errors_m = [
@@ -191,7 +191,7 @@ def test_figure_eight_through_the_emulator_with_skid_and_garbage(
     assert "ended by duration" in stdout
 
 
-def _cycle_counts(stdout: str) -> tuple[int, int, int]:
+def cycle_counts(stdout: str) -> tuple[int, int, int]:
     """Cycles run, cycles planned and cycles skipped, from the summary ``mactrack run`` prints."""
     ran = re.search(r"^(\d+) of (\d+) cycles of T", stdout, re.MULTILINE)
     skipped = re.search(r"skipped (\d+)$", stdout, re.MULTILINE)

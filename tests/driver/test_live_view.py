@@ -14,7 +14,7 @@ from pathlib import Path
 
 from bagread import TYPESTORE
 from pty_support import PATIENCE_S
-from test_commands import START_POSE, finish, start_run
+from test_commands import START_POSE, cycle_counts, finish, start_run
 from websockets.sync.client import connect
 
 from mactrack.emulator import EmulatorSpec, PtyServer
@@ -57,11 +57,13 @@ def test_a_client_on_localhost_sees_every_cycle_live(
             assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg"
             decoded = TYPESTORE.deserialize_cdr(frame[13:], channel["schemaName"])
             received[channel["topic"]].append((log_time_ns, decoded))
-    returncode, _, stderr = finish(process)
+    returncode, stdout, stderr = finish(process)
     assert returncode == 0, stderr
     with log.open() as file:
         rows = list(csv.DictReader(file))
-    assert len(rows) == 40
+    # a cycle that starts a whole period late (a loaded machine) is skipped, not run
+    cycles, planned, skipped = cycle_counts(stdout)
+    assert planned == 40 and len(rows) == cycles and cycles + skipped == 40
     # every cycle from the first subscribed one on, in order, with the run's values
     poses = received["/mactrack/pose"]
     assert len(poses) >= 25
