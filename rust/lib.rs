@@ -19,6 +19,7 @@
 //! The math is plain Rust; the Python bindings live in `python` behind the `python` feature.
 
 pub mod bounds;
+pub mod closed_loop;
 pub mod consistency;
 pub mod dynamics;
 pub mod error;

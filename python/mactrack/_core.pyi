@@ -10,9 +10,12 @@ __all__ = [
     "MacController",
     "SolveReport",
     "__version__",
+    "closed_loop",
+    "closed_loop_batch",
     "exact_step",
     "lagged_plant_step",
     "plant_step",
+    "sensor_noise",
     "settings_problem",
     "settings_schema",
     "taylor_step",
@@ -32,6 +35,22 @@ def plant_step(
     state: ArrayLike, control: ArrayLike, eta_samples: ArrayLike, T: float
 ) -> NDArray[np.float64]:
     """One period of the simulated robot: RK4 over n substeps, eta at every half substep."""
+
+def sensor_noise(seed: int, samples: int, scale: tuple[float, float, float]) -> NDArray[np.float64]:
+    """samples x 3 standard normal draws (ChaCha8 seeded with seed) times scale."""
+
+def closed_loop(
+    settings: dict[str, Any], spec: dict[str, Any], record: bool = True, timed: bool = True
+) -> dict[str, Any]:
+    """One run of the built-in closed loop: metrics and, with record, the time series."""
+
+def closed_loop_batch(
+    runs: list[tuple[dict[str, Any], dict[str, Any]]],
+    threads: int | None = None,
+    record: bool = False,
+    timed: bool = False,
+) -> list[dict[str, Any]]:
+    """Many runs on a rayon pool, the GIL released; one dict per run, in order."""
 
 def settings_schema() -> list[dict[str, Any]]:
     """Every controller setting: name, section, kind, choices, default, unit, expected, doc."""

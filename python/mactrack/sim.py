@@ -82,7 +82,14 @@ class SimulatedRobot(Protocol):
 
 def simulate(config: Config, tracker: Tracker | None = None, label: str | None = None) -> SimResult:
     """Runs the scenario of ``config`` with ``tracker`` (default: the MAC controller of the
-    configuration) on the plant of docs/scenarios.md, and returns the time series and metrics."""
+    configuration) on the plant of docs/scenarios.md, and returns the time series and metrics.
+
+    The MAC controller runs in the Rust closed loop (:mod:`mactrack.closed_loop`); another
+    tracker runs in :func:`run_closed_loop` on the same plant."""
+    if tracker is None:
+        from mactrack.closed_loop import simulate_rust
+
+        return simulate_rust(config, label or "mac")
     started = time.perf_counter()
     skid = skid_from_config(config)
     start = np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)])

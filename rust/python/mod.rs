@@ -7,6 +7,7 @@ mod convert;
 mod errors;
 mod functions;
 mod settings;
+mod simulate;
 
 use pyo3::prelude::*;
 
@@ -17,5 +18,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     functions::register(m)?;
     controller::register(m)?;
     settings::register(m)?;
+    simulate::register(m)?;
     Ok(())
 }
