@@ -8,7 +8,8 @@ The main entry points:
 - the paths: :class:`Figure8`, :class:`Circle`, :class:`Line`, :class:`Waypoints`,
   :class:`Polyline`, or any :class:`Curve` timed by a :class:`SpeedProfile` (:class:`CurvePath`).
 - :func:`check_feasibility`: what a run asks of the robot, against its limits.
-- :func:`simulate`: a closed-loop run with its time series and metrics.
+- :func:`simulate`: a closed-loop run with its time series and metrics; :func:`simulate_batch`:
+  many runs' metrics on all cores (docs/montecarlo.md).
 - :func:`taylor_step`: the Taylor-series ZOH discretization ``Phi_T^M`` of seed eq. 6.
 - :func:`settings_schema`: every controller setting with its unit, default and range.
 """
@@ -21,6 +22,7 @@ from mactrack._core import (
     settings_schema,
     taylor_step,
 )
+from mactrack.closed_loop import simulate_batch
 from mactrack.config import Config, load_config
 from mactrack.controller import MacController
 from mactrack.errors import ConfigError, LinkError, MactrackError
@@ -76,6 +78,7 @@ __all__ = [
     "scenario_config",
     "settings_schema",
     "simulate",
+    "simulate_batch",
     "skid_from_config",
     "taylor_step",
 ]

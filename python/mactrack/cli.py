@@ -29,6 +29,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "the paper's two simulations, default and seed-literal controller",
     ),
     "simulate": ("mactrack.commands.simulate", "one closed-loop run of a configuration file"),
+    "montecarlo": (
+        "mactrack.commands.montecarlo",
+        "a Monte Carlo study of randomized runs, on this machine or a Dask cluster",
+    ),
     "compare": (
         "mactrack.commands.compare",
         "MAC against Kanayama, pure pursuit and NMPC on the public scenarios or a configuration",
