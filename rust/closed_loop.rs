@@ -17,8 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::Error;
-use crate::model::SkiddingUnicycle;
-use crate::plant::{lagged_period, rk4_period};
+use crate::plant::lagged_period;
 use crate::settings::ControllerSettings;
 use crate::solve::SolveStatus;
 use crate::tracker::{MacTracker, Measurement, Sensed};
@@ -138,6 +137,60 @@ impl SkidProfile {
         }
         total
     }
+}
+
+/// One sampling period of seed eq. 6 by RK4 over `n` substeps with the command `[v, w]` held
+/// and `eta_samples` as for [`rk4_period`](crate::plant::rk4_period) (`2 n + 1` of them): the same integrator, with the
+/// heading's sine and cosine at the stages turned by rotation. Under a held command the heading
+/// moves by `w h / 2` from stage to stage, so two `sin_cos` a period serve all `4 n` field
+/// evaluations (RK4's two midpoint stages share their heading); the result is
+/// [`rk4_period`](crate::plant::rk4_period)'s to rounding.
+pub fn unicycle_rk4_period(x: &[f64; 3], u: &[f64; 2], eta_samples: &[f64], period: f64) -> [f64; 3] {
+    let substeps = (eta_samples.len() - 1) / 2;
+    let h = period / substeps as f64;
+    let [v, w] = *u;
+    let (mut s, mut c) = x[2].sin_cos();
+    let (sd, cd) = (0.5 * h * w).sin_cos();
+    let mut state = *x;
+    for step in 0..substeps {
+        let (eta0, eta_mid, eta1) =
+            (eta_samples[2 * step], eta_samples[2 * step + 1], eta_samples[2 * step + 2]);
+        let (s_mid, c_mid) = (s * cd + c * sd, c * cd - s * sd);
+        let (s_end, c_end) = (s_mid * cd + c_mid * sd, c_mid * cd - s_mid * sd);
+        let k1 = [v * c + eta0 * s, v * s - eta0 * c];
+        let k2 = [v * c_mid + eta_mid * s_mid, v * s_mid - eta_mid * c_mid];
+        let k4 = [v * c_end + eta1 * s_end, v * s_end - eta1 * c_end];
+        for i in 0..2 {
+            state[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k2[i] + k4[i]);
+        }
+        state[2] += h / 6.0 * (w + 2.0 * w + 2.0 * w + w);
+        (s, c) = (s_end, c_end);
+    }
+    state
+}
+
+/// [`unicycle_rk4_period`] with its arguments checked as [`rk4_period`](crate::plant::rk4_period) checks them: what the
+/// Python plant (`mactrack._core.plant_step`) runs, so that both loops integrate alike.
+pub fn checked_unicycle_rk4_period(
+    x: &[f64; 3],
+    u: &[f64; 2],
+    eta_samples: &[f64],
+    period: f64,
+) -> Result<[f64; 3], Error> {
+    crate::taylor::check_period(period)?;
+    crate::error::check_finite("state", x)?;
+    crate::error::check_finite("control", u)?;
+    crate::error::check_finite("eta_samples", eta_samples)?;
+    if eta_samples.len() < 3 || eta_samples.len() % 2 == 0 {
+        return Err(Error::Inconsistent {
+            name: "eta_samples",
+            reason: format!(
+                "has {} entries: expected 2 n + 1 >= 3 (eta at every half substep)",
+                eta_samples.len()
+            ),
+        });
+    }
+    Ok(unicycle_rk4_period(x, u, eta_samples, period))
 }
 
 /// The simulated robot: `[plant]` and the robot's limits.
@@ -465,7 +518,7 @@ pub fn run_closed_loop(
             wheels = end;
             odometry = Some(mean);
         } else {
-            state = rk4_period(&SkiddingUnicycle, &state, &applied, &eta_samples, period)?;
+            state = unicycle_rk4_period(&state, &applied, &eta_samples, period);
             odometry = Some(applied);
         }
     }
@@ -638,6 +691,8 @@ fn pairwise_sum(values: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::SkiddingUnicycle;
+    use crate::plant::rk4_period;
 
     fn spec(steps: usize, sensors: Option<SensorSpec>) -> RunSpec {
         // a straight reference along x at 0.3 m/s, robot starting on it
@@ -683,6 +738,31 @@ mod tests {
         let b = simulate(&settings, &spec(80, sensors), false, false).unwrap();
         assert_eq!(a, b);
         assert!(a.metrics.step_time_us.is_none());
+    }
+
+    #[test]
+    fn the_rotated_rk4_is_the_generic_rk4_to_rounding() {
+        let profile = SkidProfile {
+            terms: vec![
+                SkidTerm::Constant(0.03),
+                SkidTerm::Sine { amplitude: 0.05, omega: 0.7, phase: 0.4 },
+                SkidTerm::Steps { times: vec![3.03], values: vec![0.0, 0.02] },
+            ],
+        };
+        let (period, n) = (0.1, 20);
+        let stage: Vec<f64> = (0..=2 * n).map(|j| j as f64 * period / (2 * n) as f64).collect();
+        let mut x = [0.3, -0.2, 2.9];
+        for k in 0..400 {
+            let start = k as f64 * period;
+            let direct: Vec<f64> = stage.iter().map(|o| profile.eta(start + o)).collect();
+            let u = [0.4 + 0.1 * (k as f64).sin(), 1.5 * (0.1 * k as f64).cos()];
+            let generic = rk4_period(&SkiddingUnicycle, &x, &u, &direct, period).unwrap();
+            let rotated = unicycle_rk4_period(&x, &u, &direct, period);
+            for i in 0..3 {
+                assert!((generic[i] - rotated[i]).abs() < 1e-14, "{k}: {generic:?} {rotated:?}");
+            }
+            x = generic;
+        }
     }
 
     #[test]

@@ -6,8 +6,9 @@ use pyo3::prelude::*;
 
 use super::convert::{floats, integer, scalar, vector};
 use super::errors::to_py;
+use crate::closed_loop::checked_unicycle_rk4_period;
 use crate::model::SkiddingUnicycle;
-use crate::plant::{exact_unicycle_step, lagged_period, rk4_period};
+use crate::plant::{exact_unicycle_step, lagged_period};
 use crate::taylor::check_period;
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -87,7 +88,8 @@ fn plant_step<'py>(
     let u = vector::<2>(control, "control")?;
     let samples = floats(eta_samples, "eta_samples")?;
     let T = scalar(T, "T")?;
-    let next = rk4_period(&SkiddingUnicycle, &x, &u, &samples, T).map_err(to_py)?;
+    // the built-in plant's integrator, the one the Rust closed loop runs
+    let next = checked_unicycle_rk4_period(&x, &u, &samples, T).map_err(to_py)?;
     Ok(PyArray1::from_slice(py, &next))
 }
 
