@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from mactrack import scenario_config
-from mactrack.closed_loop import run_spec, simulate_batch, simulate_rust
+from mactrack.closed_loop import configured_metrics, run_spec, simulate_batch, simulate_rust
 from mactrack.config import Config
 from mactrack.metrics import METRIC_KEYS, compute_metrics
 from mactrack.plant import Plant
@@ -144,6 +144,8 @@ def test_core_metrics_are_the_metrics_of_the_series(tmp_path: Path) -> None:
         for key in METRIC_KEYS:
             if key == "step_time_us":
                 assert run["metrics"][key] is None
+            elif key in configured_metrics(config):
+                assert run["metrics"][key] == configured_metrics(config)[key]
             else:
                 assert run["metrics"][key] == pytest.approx(expected[key], rel=1e-12, abs=1e-15)
 

@@ -28,7 +28,7 @@ import numpy as np
 from mactrack._core import closed_loop, closed_loop_batch
 from mactrack.config import Config
 from mactrack.controller import controller_arguments
-from mactrack.metrics import Metrics
+from mactrack.metrics import METRIC_KEYS, Metrics
 from mactrack.paths import path_from_config
 from mactrack.skid import SkidProfile, skid_from_config
 
@@ -77,7 +77,16 @@ def run_spec(config: Config) -> RunArguments:
         "noise": None if sensors is None else sensor_noise(config, steps + 1),
         "settle_time": config.metrics.settle_time,
     }
+    spec["configured_metrics"] = configured_metrics(config)
     return settings, spec
+
+
+def configured_metrics(config: Config) -> Metrics:
+    """The metrics a run's configuration fixes rather than its time series (the reference's
+    ``lap_time`` where the metrics report it), added to what the Rust loop measures."""
+    if "lap_time" not in METRIC_KEYS:
+        return {}
+    return {"lap_time": getattr(path_from_config(config), "lap_time", None)}
 
 
 def simulate_rust(config: Config, label: str = "mac") -> Any:
@@ -136,6 +145,9 @@ def run_batch(
     if threads is not None and (isinstance(threads, bool) or threads < 1):
         raise ValueError(f"threads = {threads!r}: expected an integer >= 1, or None for all cores")
     results: list[dict[str, Any]] = closed_loop_batch(list(runs), threads, series, timed)
+    for (_, spec), result in zip(runs, results, strict=True):
+        if result["metrics"] is not None:
+            result["metrics"].update(spec.get("configured_metrics", {}))
     return results
 
 

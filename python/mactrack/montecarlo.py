@@ -268,7 +268,9 @@ def summarize(rows: Sequence[Mapping[str, Any]], wall_time_s: float) -> dict[str
     finished = [row for row in rows if not row["error"]]
     metrics: dict[str, dict[str, float]] = {}
     for key in ROW_METRICS:
-        values = np.array([float(row[key]) for row in finished], dtype=float)
+        values = np.array(
+            [float(row[key]) for row in finished if row[key] is not None], dtype=float
+        )
         if len(values) == 0:
             continue
         metrics[key] = {
@@ -352,7 +354,9 @@ def save_figures(
     finished = [row for row in rows if not row["error"]]
     paths = []
     for key in metrics:
-        values = np.sort(np.array([float(row[key]) for row in finished], dtype=float))
+        values = np.sort(
+            np.array([float(row[key]) for row in finished if row[key] is not None], dtype=float)
+        )
         if len(values) == 0:
             continue
         fig, ax = plt.subplots(figsize=(5, 3.5))
