@@ -690,7 +690,12 @@ mod tests {
     /// The late error of H on a straight path, from an offset start, for a robot whose wheels
     /// lag 60 ms, with the law told `told_lag`.
     fn late_error_with_lagging_wheels(told_lag: f64) -> f64 {
-        let settings = ControllerSettings { wheel_time_constant: Some(told_lag), ..Default::default() };
+        // epsilon as on a floor that grips: the lag's effect is what is measured
+        let settings = ControllerSettings {
+            wheel_time_constant: Some(told_lag),
+            epsilon: Some(0.5),
+            ..Default::default()
+        };
         let mut law = MacLaw::new(law_settings(settings)).unwrap();
         let (mut x, mut wheels) = ([0.02, -0.01, 0.9], [0.0; 2]);
         let mut worst_late = 0.0f64;

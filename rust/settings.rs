@@ -734,7 +734,7 @@ mod tests {
     fn epsilon_default_closes_the_catch_up_gap_on_the_grip() {
         // the gap's time constant tau = -T / ln(epsilon) must make CATCH_UP_GAP / tau^2 the
         // grip's acceleration mu g s, unless that is faster than half the gap per step
-        for (friction, period) in [(Some(0.1), 0.1), (Some(0.05), 0.05), (None, 0.2)] {
+        for (friction, period) in [(Some(0.1), 0.1), (Some(0.05), 0.05), (None, 0.1)] {
             let settings = ControllerSettings { friction, period, ..Default::default() };
             let epsilon = settings.epsilon();
             let tau = -period / epsilon.ln();
