@@ -14,6 +14,7 @@ import pytest
 from mactrack import scenario_config
 from mactrack.closed_loop import configured_metrics, run_spec, simulate_batch, simulate_rust
 from mactrack.config import Config
+from mactrack.errors import ConfigError
 from mactrack.metrics import METRIC_KEYS, compute_metrics
 from mactrack.plant import Plant
 from mactrack.sim import run_closed_loop, sensor_noise, simulate
@@ -182,3 +183,15 @@ def test_sensor_noise_is_seeded_normal_with_its_scale() -> None:
     assert np.std(noise[:, 2]) == pytest.approx(math.radians(2.0), rel=0.02)
     assert abs(np.mean(noise[:, 0])) < 4 * 0.01 / math.sqrt(40000)
     assert abs(np.corrcoef(noise[:-1, 0], noise[1:, 0])[0, 1]) < 0.02
+
+
+def test_a_robot_with_an_imu_runs_in_the_python_loop_and_the_batch_says_why_not() -> None:
+    base = scenario_config("fig8-skid-noisy").with_changes(
+        {"sim": {"duration": 3.0}, "metrics": {"settle_time": 1.0}}
+    )
+    sensors = base.to_dict()["sensors"]
+    with_imu = base.with_changes({"sensors": {**sensors, "imu": {"gyro_noise": 0.002}}})
+    result = simulate(with_imu)
+    assert result.imu is not None and np.isfinite(result.imu[1:]).all()
+    with pytest.raises(ConfigError, match=r"sensors\.imu"):
+        simulate_batch([with_imu])

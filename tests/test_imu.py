@@ -18,6 +18,7 @@ from mactrack.controller import controller_arguments
 from mactrack.imu import SimulatedImu, simpson_mean
 from mactrack.plant import Plant
 from mactrack.skid import skid_from_config
+from mactrack.tracking import MacTracking
 
 V, W = 0.4, 0.8
 
@@ -140,8 +141,15 @@ def test_the_position_noise_is_the_same_with_and_without_an_imu() -> None:
     )
     sensors = base.to_dict()["sensors"]
     with_imu = base.with_changes({"sensors": {**sensors, "imu": {"gyro_bias": 0.01}}})
-    plain, aided = simulate(base), simulate(with_imu)
-    assert np.array_equal(plain.measured - plain.state, aided.measured - aided.state)
+    # both in the Python loop (the Rust loop, which runs MAC without an IMU, is held to it in
+    # tests/test_closed_loop.py)
+    plain = simulate(base, MacTracking.from_config(base))
+    aided = simulate(with_imu)
+    # the same draws, added to poses that differ (the IMU changes the commands): equal up to
+    # the rounding of that sum
+    np.testing.assert_allclose(
+        plain.measured - plain.state, aided.measured - aided.state, rtol=0.0, atol=1e-15
+    )
     assert plain.imu is None
     assert aided.imu is not None and np.isnan(aided.imu[0]).all()
     assert np.isfinite(aided.imu[1:]).all()

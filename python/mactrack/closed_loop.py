@@ -28,6 +28,7 @@ import numpy as np
 from mactrack._core import closed_loop, closed_loop_batch
 from mactrack.config import Config
 from mactrack.controller import controller_arguments
+from mactrack.errors import ConfigError
 from mactrack.metrics import METRIC_KEYS, Metrics
 from mactrack.paths import path_from_config
 from mactrack.skid import SkidProfile, skid_from_config
@@ -57,6 +58,11 @@ def run_spec(config: Config) -> RunArguments:
     sensors' noise is drawn here, by :func:`mactrack.sim.sensor_noise` as for every loop."""
     from mactrack.sim import sensor_noise
 
+    if config.sensors is not None and config.sensors.imu is not None:
+        raise ConfigError(
+            "sensors.imu: the Rust closed loop simulates no IMU; expected a configuration "
+            "without [sensors.imu] (mactrack.simulate runs one in the Python loop)"
+        )
     settings = controller_arguments(config)
     steps, period = config.steps, config.controller.T
     sigma = config.controller.delay_steps + 1

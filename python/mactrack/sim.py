@@ -94,12 +94,17 @@ def simulate(config: Config, tracker: Tracker | None = None, label: str | None =
     """Runs the scenario of ``config`` with ``tracker`` (default: the MAC controller of the
     configuration) on the plant of docs/scenarios.md, and returns the time series and metrics.
 
-    The MAC controller runs in the Rust closed loop (:mod:`mactrack.closed_loop`); another
+    The MAC controller runs in the Rust closed loop (:mod:`mactrack.closed_loop`), unless the
+    robot has an IMU (``[sensors.imu]``, which the Rust loop does not simulate); another
     tracker runs in :func:`run_closed_loop` on the same plant."""
-    if tracker is None:
+    if tracker is None and (config.sensors is None or config.sensors.imu is None):
         from mactrack.closed_loop import simulate_rust
 
         return simulate_rust(config, label or "mac")
+    if tracker is None:
+        from mactrack.tracking import MacTracking
+
+        tracker = MacTracking.from_config(config, label or "mac")
     started = time.perf_counter()
     skid = skid_from_config(config)
     start = np.array([*config.sim.start, math.radians(config.sim.start_heading_deg)])
