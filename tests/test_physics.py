@@ -58,6 +58,18 @@ def drive(
     return np.array(eta), np.array(poses)
 
 
+def normal_forces(plant: MujocoPlant) -> dict[str, float]:
+    """The floor's normal force [N] on the two tyres together and on the caster."""
+    model, data = plant.model, plant.data
+    normal = {"tyres": 0.0, "caster": 0.0}
+    for i in range(data.ncon):
+        force = np.zeros(6)
+        mujoco.mj_contactForce(model, data, i, force)
+        names = {model.geom(data.contact[i].geom1).name, model.geom(data.contact[i].geom2).name}
+        normal["caster" if "caster" in names else "tyres"] += force[0]
+    return normal
+
+
 # --------------------------------------------------------------------------- the model
 
 
@@ -102,13 +114,7 @@ def test_grip_comes_from_the_weight_on_the_tyres() -> None:
     config = scenario_config("fig8-noslip")
     plant = MujocoPlant(config, friction=0.5)
     plant.place(np.zeros(3))
-    model, data = plant.model, plant.data
-    normal = {"tyres": 0.0, "caster": 0.0}
-    for i in range(data.ncon):
-        force = np.zeros(6)
-        mujoco.mj_contactForce(model, data, i, force)
-        names = {model.geom(data.contact[i].geom1).name, model.geom(data.contact[i].geom2).name}
-        normal["caster" if "caster" in names else "tyres"] += force[0]
+    normal = normal_forces(plant)
     build = plant.build
     weight = build.total_mass_kg * 9.81
     assert normal["tyres"] + normal["caster"] == pytest.approx(weight, rel=1e-3)

@@ -11,6 +11,8 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco", reason="MuJoCo comes with the physics extra")
 
+from test_physics import normal_forces  # noqa: E402
+
 from mactrack.config import config_from_dict  # noqa: E402
 from mactrack.errors import ConfigError  # noqa: E402
 from mactrack.experiments import Job, Run, run_jobs  # noqa: E402
@@ -37,21 +39,10 @@ def _standing(variant_name: str) -> MujocoPlant:
     return plant
 
 
-def _normal_forces(plant: MujocoPlant) -> dict[str, float]:
-    model, data = plant.model, plant.data
-    normal = {"tyres": 0.0, "caster": 0.0}
-    for i in range(data.ncon):
-        force = np.zeros(6)
-        mujoco.mj_contactForce(model, data, i, force)
-        names = {model.geom(data.contact[i].geom1).name, model.geom(data.contact[i].geom2).name}
-        normal["caster" if "caster" in names else "tyres"] += force[0]
-    return normal
-
-
 @pytest.mark.parametrize("name", sorted(VARIANTS))
 def test_each_variant_stands_on_its_tyres_by_the_lever_rule(name: str) -> None:
     plant = _standing(name)
-    normal = _normal_forces(plant)
+    normal = normal_forces(plant)
     weight = plant.build.total_mass_kg * 9.81
     assert normal["tyres"] + normal["caster"] == pytest.approx(weight, rel=1e-3)
     # the chassis' weight splits between axle and caster by its centre of mass' position

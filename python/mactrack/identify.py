@@ -288,46 +288,31 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % math.tau - math.pi
 
 
+def _bag_values(topic: str, message: Any) -> tuple[float, ...]:
+    """What :func:`_record_from_bag` keeps of a message: a command's or the odometry's
+    ``(v, w)``, a cycle's work time, a pose's heading."""
+    from mactrack.bag.reader import planar_yaw
+
+    if topic == "/cmd_vel":
+        return message.twist.linear.x, message.twist.angular.z
+    if topic == "/diagnostics":
+        return (_diagnostic_work_s(message),)
+    if topic == "/odom":
+        return message.twist.twist.linear.x, message.twist.twist.angular.z
+    return (planar_yaw(message.pose.orientation),)
+
+
 def _record_from_bag(directory: Path) -> WheelRecord:
     """The record of a mactrack bag: ``/cmd_vel`` at each cycle's stamp, ``/odom``'s twist
     the mean over the window since the previous ``/odom``, ``/mactrack/pose``'s heading."""
-    from rosbags.rosbag2 import Reader, ReaderError
-    from rosbags.typesys import Stores, get_typestore
-
     from mactrack.bag import read_bag  # noqa: F401  (the bag extra's friendly error)
-    from mactrack.bag.reader import planar_yaw
-    from mactrack.bag.writer import BagInfo
+    from mactrack.bag.reader import read_rows
     from mactrack.config import RobotConfig
     from mactrack.kinematics import limit_command, limit_wheel_speeds
 
     source = f"bag {str(directory)!r}"
-    typestore = get_typestore(Stores.ROS2_JAZZY)
     topics = ("/cmd_vel", "/odom", "/mactrack/pose", "/diagnostics")
-    rows: dict[str, list[tuple[float, ...]]] = {topic: [] for topic in topics}
-    try:
-        with Reader(directory) as reader:
-            info = BagInfo.from_custom_data(reader.storage.metadata.custom or {})
-            wanted = [c for c in reader.connections if c.topic in rows]
-            for connection, _, raw in reader.messages(connections=wanted):
-                message: Any = typestore.deserialize_cdr(raw, connection.msgtype)
-                stamp = message.header.stamp
-                t_s = stamp.sec + stamp.nanosec * 1e-9
-                if connection.topic == "/cmd_vel":
-                    values: tuple[float, ...] = (
-                        message.twist.linear.x,
-                        message.twist.angular.z,
-                    )
-                elif connection.topic == "/diagnostics":
-                    values = (_diagnostic_work_s(message),)
-                elif connection.topic == "/odom":
-                    values = (message.twist.twist.linear.x, message.twist.twist.angular.z)
-                else:
-                    values = (planar_yaw(message.pose.orientation),)
-                rows[connection.topic].append((t_s, *values))
-    except (ReaderError, FileNotFoundError) as error:
-        raise ConfigError(
-            f"{source}: cannot read it ({error}); expected a ROS 2 bag directory with metadata.yaml"
-        ) from None
+    info, rows = read_rows(directory, topics, _bag_values)
     if not rows["/cmd_vel"]:
         raise ConfigError(f"{source}: no commands (/cmd_vel); expected a bag of a run")
     odometry = np.array(rows["/odom"], dtype=float).reshape(-1, 3)

@@ -270,6 +270,19 @@ class LineArcCurve(Curve):
         return self._curvature[i]
 
 
+def hermite_table(
+    table_x: FloatArray, table_y: FloatArray, slope: FloatArray, x: FloatArray
+) -> FloatArray:
+    """``y(x)`` by cubic Hermite interpolation of a table: values ``table_y`` and slopes
+    ``dy/dx`` at the increasing nodes ``table_x`` (``x`` within them)."""
+    i = np.clip(np.searchsorted(table_x, x, side="right") - 1, 0, len(table_x) - 2)
+    h = table_x[i + 1] - table_x[i]
+    u = (x - table_x[i]) / h
+    h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+    h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+    return h00 * table_y[i] + h10 * h * slope[i] + h01 * table_y[i + 1] + h11 * h * slope[i + 1]
+
+
 class SplineCurve(Curve):
     """A smooth curve through ``points`` [m]: a cubic spline with tension, curvature
     continuous, natural at the ends of an open one and periodic when ``closed``.
@@ -323,13 +336,7 @@ class SplineCurve(Curve):
         """The chord parameter at arc length ``s`` (cubic Hermite interpolation of the
         table, with ``du/ds = 1 / |p'(u)|`` at its nodes)."""
         s = np.mod(s, self.length) if self.closed else np.clip(s, 0.0, self.length)
-        table_s, table_u, slope = self._s_table, self._u_table, self._du_ds
-        i = np.clip(np.searchsorted(table_s, s, side="right") - 1, 0, len(table_s) - 2)
-        h = table_s[i + 1] - table_s[i]
-        x = (s - table_s[i]) / h
-        h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
-        h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
-        return h00 * table_u[i] + h10 * h * slope[i] + h01 * table_u[i + 1] + h11 * h * slope[i + 1]
+        return hermite_table(self._s_table, self._u_table, self._du_ds, s)
 
     def _derivative(self, u: FloatArray, order: int) -> FloatArray:
         """The spline's derivative of ``order`` (0, 1, 2) in its chord parameter."""

@@ -53,6 +53,7 @@ from mactrack.paths import (
     LineArcCurve,
     ReferencePath,
     SpeedProfile,
+    hermite_table,
 )
 
 FloatArray = NDArray[np.float64]
@@ -581,13 +582,7 @@ class TimedCurve(Curve):
     def time_of(self, s: FloatArray) -> FloatArray:
         """The path's own time at arc length ``s`` [s]."""
         s = np.mod(np.asarray(s, dtype=float), self.length)
-        table_s, table_t, slope = self._s, self._t, self._dt_ds
-        i = np.clip(np.searchsorted(table_s, s, side="right") - 1, 0, len(table_s) - 2)
-        h = table_s[i + 1] - table_s[i]
-        x = (s - table_s[i]) / h
-        h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
-        h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
-        return h00 * table_t[i] + h10 * h * slope[i] + h01 * table_t[i + 1] + h11 * h * slope[i + 1]
+        return hermite_table(self._s, self._t, self._dt_ds, s)
 
     def point(self, s: FloatArray) -> FloatArray:
         return self.path.position(self.time_of(s))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,13 +25,15 @@ def planar_yaw(orientation: Any) -> float:
     return 2.0 * math.atan2(orientation.z, orientation.w)
 
 
-def read_bag(directory: str | Path) -> RunSeries:
-    """The series of the bag in ``directory``: the true pose when the bag has
-    ``/mactrack/truth`` (a simulation), else the pose the controller used; the wheel speeds of
-    ``/cmd_vel`` when the bag says the wheels, the reference's speed from its poses."""
-    directory = Path(directory)
+def read_rows(
+    directory: Path,
+    topics: Sequence[str],
+    values: Callable[[str, Any], tuple[float, ...]],
+) -> tuple[BagInfo, dict[str, list[tuple[float, ...]]]]:
+    """The bag's info and, by topic, each message of ``topics`` as ``(stamp [s],
+    *values(topic, message))``; a bag that cannot be read is a ConfigError naming it."""
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    rows: dict[str, list[tuple[float, ...]]] = {topic: [] for topic in _READ}
+    rows: dict[str, list[tuple[float, ...]]] = {topic: [] for topic in topics}
     try:
         with Reader(directory) as reader:
             info = BagInfo.from_custom_data(reader.storage.metadata.custom or {})
@@ -39,12 +42,21 @@ def read_bag(directory: str | Path) -> RunSeries:
                 message: Any = typestore.deserialize_cdr(raw, connection.msgtype)
                 stamp = message.header.stamp
                 t_s = stamp.sec + stamp.nanosec * 1e-9
-                rows[connection.topic].append((t_s, *_values(connection.topic, message)))
+                rows[connection.topic].append((t_s, *values(connection.topic, message)))
     except (ReaderError, FileNotFoundError) as error:
         raise ConfigError(
             f"bag {str(directory)!r}: cannot read it ({error}); expected a ROS 2 bag directory "
             "with metadata.yaml"
         ) from None
+    return info, rows
+
+
+def read_bag(directory: str | Path) -> RunSeries:
+    """The series of the bag in ``directory``: the true pose when the bag has
+    ``/mactrack/truth`` (a simulation), else the pose the controller used; the wheel speeds of
+    ``/cmd_vel`` when the bag says the wheels, the reference's speed from its poses."""
+    directory = Path(directory)
+    info, rows = read_rows(directory, _READ, _values)
     truth = bool(rows["/mactrack/truth"])
     poses = _array(rows["/mactrack/truth" if truth else "/mactrack/pose"], 4)
     reference = _array(rows["/mactrack/reference"], 4)
