@@ -42,13 +42,24 @@ pub const MIN_POSITION_NOISE: f64 = 1e-6;
 /// The least heading noise the filter assumes [rad].
 pub const MIN_HEADING_NOISE: f64 = 1e-6;
 
-/// Number of filter states: the pose, the skid and its two derivatives, and the biases of an
-/// IMU's gyro and lateral accelerometer (frozen at zero, with no uncertainty, without an IMU).
-const STATES: usize = 8;
+/// Number of filter states: the pose, the skid and its two derivatives, the biases of an
+/// IMU's gyro and lateral accelerometer (frozen at zero, with no uncertainty, without an IMU),
+/// and the scale error of the odometry's speed.
+const STATES: usize = 9;
 /// The state of the gyro's bias [rad/s].
 const GYRO_BIAS: usize = 6;
 /// The state of the lateral accelerometer's bias [m/s^2].
 const ACCEL_BIAS: usize = 7;
+/// The state of the odometry's scale error: the robot moves `(1 + s) v` for an odometry `v`
+/// (soft tyres roll on a smaller radius; a wheel that creeps).
+const ODOMETRY_SCALE: usize = 8;
+/// The largest scale error of the odometry the filter allows (a wheel spinning beyond it is
+/// not a scale error: the consistency monitor sees it).
+pub const ODOMETRY_SCALE_MAX: f64 = 0.2;
+/// The initial standard deviation of the odometry's scale error.
+pub const ODOMETRY_SCALE_PRIOR: f64 = 0.05;
+/// How fast the odometry's scale error may drift [1 / sqrt(s)].
+pub const ODOMETRY_SCALE_WALK: f64 = 0.01;
 type StateVector = SVector<f64, STATES>;
 type StateMatrix = SMatrix<f64, STATES, STATES>;
 
@@ -174,6 +185,7 @@ impl SkidEstimator {
         q[(3, 4)] += qr * t * t / 2.0;
         q[(4, 3)] += qr * t * t / 2.0;
         q[(4, 4)] += qr * t;
+        q[(ODOMETRY_SCALE, ODOMETRY_SCALE)] = ODOMETRY_SCALE_WALK.powi(2) * t;
         if let Some(imu) = settings.imu {
             q[(GYRO_BIAS, GYRO_BIAS)] = imu.gyro_bias_walk.powi(2) * t;
             q[(ACCEL_BIAS, ACCEL_BIAS)] = imu.accel_bias_walk.powi(2) * t;
@@ -250,10 +262,10 @@ impl SkidEstimator {
         let s = self.settings;
         // with an IMU the gyro, less its estimated bias, is the yaw rate the robot turned at
         let imu = imu.filter(|_| s.imu.is_some());
-        let bias = self.state.map_or(0.0, |z| z[GYRO_BIAS]);
+        let (bias, scale) = self.state.map_or((0.0, 0.0), |z| (z[GYRO_BIAS], z[ODOMETRY_SCALE]));
         let turned = match (moved, imu) {
-            (Some(u), Some(sample)) => Some([u[0], sample.gyro_z - bias]),
-            (Some(u), None) => Some(*u),
+            (Some(u), Some(sample)) => Some([u[0] * (1.0 + scale), sample.gyro_z - bias]),
+            (Some(u), None) => Some([u[0] * (1.0 + scale), u[1]]),
             (None, _) => None,
         };
         let applied = turned.as_ref();
@@ -276,6 +288,7 @@ impl SkidEstimator {
             p0[3] = s.rho.powi(2);
             p0[4] = s.eta_rate_max.powi(2);
             p0[5] = s.eta_rate_max.powi(2);
+            p0[ODOMETRY_SCALE] = ODOMETRY_SCALE_PRIOR.powi(2);
             if let Some(noise) = s.imu {
                 p0[GYRO_BIAS] = noise.gyro_bias_max.powi(2);
                 p0[ACCEL_BIAS] = noise.accel_bias_max.powi(2);
@@ -284,8 +297,8 @@ impl SkidEstimator {
             self.state = Some(z0);
             return Ok(self.estimate(&z0, 0.0, [position_noise, heading_noise]));
         };
-        if let Some(u) = applied {
-            self.predict(&mut z, u, imu.is_some(), with_position, [sp2, sh2]);
+        if let (Some(u), Some(odometry)) = (applied, moved) {
+            self.predict(&mut z, u, odometry[0], imu.is_some(), with_position, [sp2, sh2]);
         }
         let heading_residual = wrap_angle(pose[2] - z[2]);
         let nis = if with_position {
@@ -299,6 +312,7 @@ impl SkidEstimator {
         }
         z[3] = z[3].clamp(-s.rho, s.rho);
         z[4] = z[4].clamp(-s.eta_rate_max, s.eta_rate_max);
+        z[ODOMETRY_SCALE] = z[ODOMETRY_SCALE].clamp(-ODOMETRY_SCALE_MAX, ODOMETRY_SCALE_MAX);
         if with_position {
             self.reliance = self.consistency.update(nis, z[3], self.covariance[(3, 3)], s.rho, s.period);
             self.reacquire_if_lost(nis);
@@ -440,6 +454,7 @@ impl SkidEstimator {
         &mut self,
         z: &mut StateVector,
         u: &[f64; 2],
+        odometry_speed: f64,
         from_gyro: bool,
         with_position: bool,
         measurement_variance: [f64; 2],
@@ -454,6 +469,11 @@ impl SkidEstimator {
                 f[(i, j)] = value;
             }
         }
+        // the speed is the odometry's scaled by (1 + s): d next / d s = v_odometry d next / d v,
+        // to first order in w T (a move of T along the period's mean heading)
+        let (sin, cos) = libm::sincos(z[2] + 0.5 * u[1] * period);
+        f[(0, ODOMETRY_SCALE)] = odometry_speed * period * cos;
+        f[(1, ODOMETRY_SCALE)] = odometry_speed * period * sin;
         if from_gyro {
             // the yaw rate is the gyro less its bias: d next / d b_g = -d next / d w, to first
             // order in w T for the position (its move turned by half the period's turn)
