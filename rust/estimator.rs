@@ -57,7 +57,7 @@ const ODOMETRY_SCALE: usize = 8;
 /// not a scale error: the consistency monitor sees it).
 pub const ODOMETRY_SCALE_MAX: f64 = 0.2;
 /// The initial standard deviation of the odometry's scale error.
-pub const ODOMETRY_SCALE_PRIOR: f64 = 0.05;
+pub const ODOMETRY_SCALE_PRIOR: f64 = 0.04;
 /// How fast the odometry's scale error may drift [1 / sqrt(s)].
 pub const ODOMETRY_SCALE_WALK: f64 = 0.01;
 type StateVector = SVector<f64, STATES>;
@@ -143,6 +143,8 @@ pub struct SkidEstimate {
     pub reliance: Reliance,
     /// The measurement noise the filter used: position [m], heading [rad].
     pub measurement_noise: [f64; 2],
+    /// The odometry's speed scale error `s`: the robot moved `(1 + s) v` for an odometry `v`.
+    pub odometry_scale: f64,
 }
 
 /// The extended Kalman filter of the module docs. Allocates nothing after construction.
@@ -358,10 +360,12 @@ impl SkidEstimator {
         let residual = SVector::<f64, M>::from(residual);
         let (cholesky, nis) = self.innovation(&rows, &residual, &variance)?;
         // data far off the model: the pose re-acquires the measurement (its covariance, and its
-        // correlation with the skid, scaled up), the skid keeps its own uncertainty
+        // correlation with the skid, scaled up), the skid keeps its own uncertainty; so does
+        // the odometry's scale error, scaled with the pose, so that a scale a wheel spin has
+        // pushed off re-acquires as quickly once the data fit again
         let (cholesky, nis) = if nis > FADING_NIS {
             let scale = (nis / FADING_NIS).sqrt();
-            let d = StateVector::from_fn(|i, _| if i < 3 { scale } else { 1.0 });
+            let d = StateVector::from_fn(|i, _| if i < 3 || i == ODOMETRY_SCALE { scale } else { 1.0 });
             self.covariance =
                 StateMatrix::from_diagonal(&d) * self.covariance * StateMatrix::from_diagonal(&d);
             (self.innovation(&rows, &residual, &variance)?.0, nis)
@@ -535,6 +539,7 @@ impl SkidEstimator {
             nis,
             reliance: self.reliance,
             measurement_noise,
+            odometry_scale: z[ODOMETRY_SCALE],
         }
     }
 }
@@ -665,5 +670,38 @@ mod tests {
         assert!((with_state[GYRO_BIAS] - 0.01).abs() < 2e-3, "gyro bias {}", with_state[GYRO_BIAS]);
         assert!((with_state[ACCEL_BIAS] - 0.03).abs() < 1e-2, "accel bias {}", with_state[ACCEL_BIAS]);
         assert!(with_error < 0.5 * without_error, "{with_error} vs {without_error}");
+    }
+
+    /// A plant whose true speed is `factor` times the odometry's, on a turning path with no
+    /// skid; the estimate after 60 s of exact fixes.
+    fn drive_with_scaled_speed(factor: f64) -> SkidEstimate {
+        let mut estimator = SkidEstimator::new(settings());
+        let mut x = [0.0, 0.0, 0.3];
+        let mut estimate = estimator.update(&x, None, None).unwrap();
+        for k in 0..600 {
+            let odometry = [0.4, 0.3 * (0.05 * k as f64).sin()];
+            x = exact_unicycle_step(&x, &[factor * odometry[0], odometry[1]], 0.0, 0.1);
+            estimate = estimator.update(&x, Some(&odometry), None).unwrap();
+        }
+        estimate
+    }
+
+    #[test]
+    fn a_scaled_odometry_is_found_and_not_taken_for_skid() {
+        let estimate = drive_with_scaled_speed(1.1);
+        assert!((estimate.odometry_scale - 0.1).abs() < 1e-3, "s = {}", estimate.odometry_scale);
+        assert!(estimate.eta.abs() < 1e-4, "eta = {}", estimate.eta);
+        // without a scale error the scale stays at zero
+        let estimate = drive_with_scaled_speed(1.0);
+        assert!(estimate.odometry_scale.abs() < 1e-4, "s = {}", estimate.odometry_scale);
+        assert!(estimate.eta.abs() < 1e-4, "eta = {}", estimate.eta);
+    }
+
+    #[test]
+    fn the_scale_estimate_stops_at_its_bound() {
+        for (factor, bound) in [(1.5, ODOMETRY_SCALE_MAX), (0.5, -ODOMETRY_SCALE_MAX)] {
+            let estimate = drive_with_scaled_speed(factor);
+            assert_eq!(estimate.odometry_scale, bound, "factor {factor}");
+        }
     }
 }

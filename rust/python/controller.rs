@@ -209,7 +209,8 @@ impl PyMacController {
     /// of `eta` [m/s], `eta_rate` [m/s^2], `eta_std` [m/s], `nis` (normalised innovation
     /// squared), `trust` and `skid_weight` (how far the law relied on the filtered pose and
     /// on the skid, in [0, 1]), `position_noise` [m] and `heading_noise` [rad] (the
-    /// measurement noise the filter used, learned when not given).
+    /// measurement noise the filter used, learned when not given), `odometry_scale` (the
+    /// odometry's speed scale error: the robot moved `(1 + s) v` for an odometry `v`).
     #[getter]
     fn last_estimate<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(estimate) = self.last.and_then(|s| s.estimate) else { return Ok(None) };
@@ -222,6 +223,7 @@ impl PyMacController {
         values.set_item("skid_weight", estimate.reliance.skid_weight)?;
         values.set_item("position_noise", estimate.measurement_noise[0])?;
         values.set_item("heading_noise", estimate.measurement_noise[1])?;
+        values.set_item("odometry_scale", estimate.odometry_scale)?;
         Ok(Some(values))
     }
 
