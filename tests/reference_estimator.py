@@ -2,8 +2,9 @@
 
 Written from the contract of one update (docs/ESTIMATOR.md, cited by section) and the paper
 (../shared/paper.md, equations cited by number), not from the Rust core. State
-``z = [x, y, theta, eta, eta_rate, eta_accel]``; input ``u = [v, omega]`` held over the period
-``T`` (zero-order hold, seed Section 3). Written for clarity, not speed: the Taylor map is the
+``z = [x, y, theta, eta, eta_rate, eta_accel, s]`` (``s`` the odometry's speed scale error);
+input ``u = [v, omega]`` held over the period ``T`` (zero-order hold, seed Section 3), its
+speed scaled to ``(1 + s) v``. Written for clarity, not speed: the Taylor map is the
 literal recursion of eq. 9 in SymPy, its Jacobian SymPy's derivative of that map.
 
 Points the contract leaves open, and the reading taken here:
@@ -45,6 +46,11 @@ RECOVERY, SIGNIFICANCE = 2.0, 3.0
 #: White noise n gives second differences of variance 6 sigma^2, and E|x| = s sqrt(2 / pi)
 #: for a normal x of std s: E|n_k - 2 n_{k-1} + n_{k-2}| = sigma sqrt(12 / pi).
 MEAN_ABS_SECOND_DIFFERENCE = math.sqrt(12.0 / math.pi)
+#: The odometry's scale error s (ESTIMATOR "State and settings"): its prior deviation, its
+#: random walk [1 / sqrt(s)] and its bound.
+SCALE_PRIOR, SCALE_WALK, SCALE_MAX = 0.04, 0.01, 0.2
+#: Index of s in the state, and the number of states.
+SCALE, STATES = 6, 7
 
 
 @dataclass(frozen=True)
@@ -274,7 +280,22 @@ def pose_process_noise(
 
 def measurement_rows(has_position: bool) -> Array:
     """H: the measured states, x, y, theta with a fix and theta alone without."""
-    return np.eye(6)[:3] if has_position else np.eye(6)[2:3]
+    return np.eye(STATES)[:3] if has_position else np.eye(STATES)[2:3]
+
+
+def scaled_motion(u: Array, s: float) -> Array:
+    """u_s = [(1 + s) v, w]: the odometry's speed scaled by the scale error."""
+    return np.array([(1.0 + s) * u[0], u[1]])
+
+
+def scale_column(theta: float, u: Array, u_s: Array, T: float) -> Array:
+    """The column of s in F (ESTIMATOR "Prediction"): a move of v_odo T along the period's
+    mean heading theta + w T / 2, w that of u_s; zero for the heading and the skid."""
+    mean = theta + u_s[1] * T / 2.0
+    column = np.zeros(STATES)
+    column[:2] = u[0] * T * np.array([math.cos(mean), math.sin(mean)])
+    column[SCALE] = 1.0
+    return column
 
 
 def innovation(measured: Array, predicted: Array, has_position: bool) -> Array:
@@ -316,6 +337,7 @@ class Estimate:
     skid_weight: float
     position_noise: float
     heading_noise: float
+    odometry_scale: float
     filtered_pose: Array
     law_pose: Array
     skid: tuple[float, float]
@@ -351,18 +373,23 @@ class ReferenceEstimator:
         sigma_h = told_h if told_h is not None else self.floor.heading_noise()
         return max(sigma_p, NOISE_FLOOR), max(sigma_h, NOISE_FLOOR)
 
-    def predict(self, u: Array, has_position: bool, noise: tuple[float, float]) -> None:
-        """z- = Phi(z, u), P- = F P F^T + Q; without a fix the skid is held."""
+    def predict(self, u: Array, u_s: Array, has_position: bool, noise: tuple[float, float]) -> None:
+        """z- = Phi(z, u_s), s- = s, P- = F P F^T + Q; without a fix the skid is held."""
         assert self.z is not None and self.P is not None
-        theta = self.z[2]
-        z_next, F = taylor_map(self.z, u, self.cfg.T, self.cfg.order)
+        theta, T = self.z[2], self.cfg.T
+        phi, jacobian = taylor_map(self.z[:SCALE], u_s, T, self.cfg.order)
+        z_next = np.array([*phi, self.z[SCALE]])
+        F = np.zeros((STATES, STATES))
+        F[:SCALE, :SCALE] = jacobian
         if not has_position:
-            z_next[3:] = [self.z[3], 0.0, 0.0]
-            F[3:] = 0.0
+            z_next[3:SCALE] = [self.z[3], 0.0, 0.0]
+            F[3:SCALE] = 0.0
             F[3, 3] = 1.0
-        Q = np.zeros((6, 6))
+        F[:, SCALE] = scale_column(theta, u, u_s, T)
+        Q = np.zeros((STATES, STATES))
         Q[:3, :3] = pose_process_noise(self.cfg, theta, noise, self.floor.slip_squares())
-        Q[3:, 3:] = skid_process_noise(self.cfg)
+        Q[3:SCALE, 3:SCALE] = skid_process_noise(self.cfg)
+        Q[SCALE, SCALE] = SCALE_WALK**2 * T
         self.z, self.P = z_next, F @ self.P @ F.T + Q
 
     def correct(self, measured: Array, has_position: bool, noise: tuple[float, float]) -> float:
@@ -376,14 +403,14 @@ class ReferenceEstimator:
         S = H @ P @ H.T + R
         nis = float(nu @ np.linalg.solve(S, nu))
         if nis > FADING_NIS:
-            s = math.sqrt(nis / FADING_NIS)
-            D = np.diag([s, s, s, 1.0, 1.0, 1.0])
+            f = math.sqrt(nis / FADING_NIS)
+            D = np.diag([f, f, f, 1.0, 1.0, 1.0, f])
             P = D @ P @ D
             S = H @ P @ H.T + R
         K = np.linalg.solve(S, H @ P).T
         z = self.z + K @ nu
         if self.joseph:
-            A = np.eye(6) - K @ H
+            A = np.eye(STATES) - K @ H
             P = A @ P @ A.T + K @ R @ K.T
         else:
             P = P - K @ S @ K.T
@@ -391,6 +418,7 @@ class ReferenceEstimator:
         r = skid_rate_bound(self.cfg)
         z[3] = clamp(z[3], -self.cfg.rho, self.cfg.rho)
         z[4] = clamp(z[4], -r, r)
+        z[SCALE] = clamp(z[SCALE], -SCALE_MAX, SCALE_MAX)
         self.z = z
         return nis
 
@@ -413,19 +441,31 @@ class ReferenceEstimator:
         first call) and whether the pose holds a position fix."""
         m = np.array(measured, dtype=float)
         u = None if u is None else np.array(u, dtype=float)
+        # the motion with the speed scaled by the previous call's scale error
+        u_s = None if u is None else scaled_motion(u, 0.0 if self.z is None else self.z[SCALE])
         if has_position:
-            self.floor.update(m, u)
+            self.floor.update(m, u_s)
         noise = self.measurement_noise()
         nis = 0.0
         if self.z is None:
             r = skid_rate_bound(self.cfg)
-            self.z = np.array([*m, 0.0, 0.0, 0.0])
+            self.z = np.array([*m, 0.0, 0.0, 0.0, 0.0])
             self.P = np.diag(
-                [noise[0] ** 2, noise[0] ** 2, noise[1] ** 2, self.cfg.rho**2, r**2, r**2]
+                [
+                    noise[0] ** 2,
+                    noise[0] ** 2,
+                    noise[1] ** 2,
+                    self.cfg.rho**2,
+                    r**2,
+                    r**2,
+                    SCALE_PRIOR**2,
+                ]
             )
         else:
-            assert u is not None, "the reference predicts with the odometry on every later call"
-            self.predict(u, has_position, noise)
+            assert u is not None and u_s is not None, (
+                "the reference predicts with the odometry on every later call"
+            )
+            self.predict(u, u_s, has_position, noise)
             nis = self.correct(m, has_position, noise)
             if has_position:
                 self.rely(nis)
@@ -458,6 +498,7 @@ class ReferenceEstimator:
             skid_weight=self.skid_weight,
             position_noise=noise[0],
             heading_noise=noise[1],
+            odometry_scale=float(z[SCALE]),
             filtered_pose=z[:3].copy(),
             law_pose=blended_pose(z[:3], measured, self.trust),
             skid=(float(z[3] * self.skid_weight), float(rate)),

@@ -215,6 +215,8 @@ def drives(
     start_heading: st.SearchStrategy[float] = headings,
     turn: tuple[float, float] = (-1.5, 1.5),
     wobble: float = 1.0,
+    speed_scale: tuple[float, float] = (1.0, 1.0),
+    speed: tuple[float, float] = (-0.3, 0.8),
 ) -> Drive:
     """A robot on a smooth random path: commands (v, w) of a drawn mean and sine wobble, a skid
     eta(t) = eta_0 + eta_1 sin(f t) with eta_0 in ``skid``, eta_1 in ``skid_wobble`` and f in
@@ -223,10 +225,13 @@ def drives(
     wrapped to (-pi, pi] and moved by whole turns at random, heading-only calls (at least one
     of more than two calls when ``heading_only``; positions dead-reckoned from the odometry)
     and, when ``outlier`` draws True, one fix ``far`` metres off at a call from ``far_after``
-    on, in the direction ``far_direction`` from the robot's heading."""
+    on, in the direction ``far_direction`` from the robot's heading. The robot moves at
+    ``k v`` for an odometry speed ``v``, ``k`` drawn in ``speed_scale``, its mean speed in
+    ``speed``."""
     n = draw(st.integers(*steps))
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
-    v0, dv = draw(reals(-0.3, 0.8)), draw(reals(0.0, 0.3))
+    v0, dv = draw(reals(*speed)), draw(reals(0.0, 0.3))
+    k_speed = draw(reals(*speed_scale))
     w0, dw = draw(reals(*turn)), draw(reals(0.0, wobble))
     f_u = draw(reals(0.1, 2.0))
     eta0, eta1, f_eta = draw(reals(*skid)), draw(reals(*skid_wobble)), draw(reals(*skid_frequency))
@@ -258,7 +263,7 @@ def drives(
         t = k * T
         u = np.array([v0 + dv * math.sin(f_u * t), w0 + dw * math.cos(f_u * t)])
         eta = eta0 + eta1 * math.sin(f_eta * (t + T / 2))
-        truth = zoh_exact(truth, u, eta, T)
+        truth = zoh_exact(truth, (k_speed * u[0], u[1]), eta, T)
         odometry.append(u + odometry_noise * rng.standard_normal(2) * [1.0, 2.0])
     return Drive(poses=poses, odometry=odometry[:n], fixes=fixes)
 

@@ -43,6 +43,7 @@ def _scales(cfg: ref.EstimatorConfig) -> dict[str, tuple[float, float]]:
         "skid_weight": (1.0, DERIVED_RTOL),
         "position_noise": (0.0, RTOL),
         "heading_noise": (0.0, RTOL),
+        "odometry_scale": (ref.SCALE_MAX, RTOL),
     }
 
 
@@ -128,7 +129,7 @@ def test_estimate_matches_reference_along_a_drive(case, delay_steps, wheel_time_
 @settings(max_examples=60, deadline=None)
 @given(estimator_configs(), st.tuples(reals(-5.0, 5.0), reals(-5.0, 5.0), reals(-7.0, 7.0)))
 def test_first_call_starts_at_the_measurement(cfg, pose):
-    """ESTIMATOR "First call": z = [m, 0, 0, 0], eta_std = rho, no NIS, full trust and skid
+    """ESTIMATOR "First call": z = [m, 0, 0, 0, 0], eta_std = rho, no NIS, full trust and skid
     weight, the noise told or the priors 0.002 m and 0.2 deg, and no skid for the law."""
     controller = mactrack.MacController(**cfg.kwargs())
     pose = np.array(pose)
@@ -136,7 +137,7 @@ def test_first_call_starts_at_the_measurement(cfg, pose):
     _assert_matches(controller, ref.ReferenceEstimator(cfg).step(pose), cfg, 0)
     got = controller.last_estimate
     assert controller.last_filtered_pose == tuple(pose)
-    assert (got["eta"], got["eta_rate"], got["nis"]) == (0.0, 0.0, 0.0)
+    assert (got["eta"], got["eta_rate"], got["nis"], got["odometry_scale"]) == (0.0,) * 4
     assert (got["trust"], got["skid_weight"], got["eta_std"]) == (1.0, 1.0, cfg.rho)
     told = cfg.position_noise, cfg.heading_noise
     assert got["position_noise"] == (0.002 if told[0] is None else told[0])
@@ -294,3 +295,63 @@ def test_a_fix_far_off_keeps_the_precision_of_the_update(order):
         controller.step(pose, pose, _ahead(pose), odometry=u, has_position=fix)
         want = reference.step(pose, u, fix)
         _close(controller.last_estimate["eta"], want.eta, cfg.rho, f"call {k}: eta", 1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    estimator_cases(
+        drive_options={
+            "steps": (30, 60),
+            "speed_scale": (1.05, 1.15),
+            "speed": (0.3, 0.8),
+            "skid": (-0.05, 0.05),
+            "outlier": st.just(False),
+        },
+        T=reals(0.05, 0.3),
+    )
+)
+def test_a_drive_with_scaled_speed(case):
+    """The robot moves 5-15 % faster than its odometry says: every call matches the
+    reference, whose scale error moves from 0 towards the truth (the speed is the odometry's
+    scaled by 1 + s, ESTIMATOR "Prediction")."""
+    cfg, drive = case
+    estimates = _compare(cfg, drive)
+    assert estimates[-1].odometry_scale > 0.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.one_of(
+        estimator_cases(
+            drive_options={
+                "steps": (40, 60),
+                "speed_scale": scale,
+                "speed": (0.5, 0.8),
+                "skid": (-0.02, 0.02),
+                "skid_wobble": (0.0, 0.01),
+                "outlier": st.just(False),
+                "heading_only": False,
+            },
+            position_noise=st.just(1e-3),
+            T=reals(0.1, 0.3),
+        )
+        for scale in ((1.6, 1.8), (0.3, 0.5))
+    )
+)
+def test_scale_clamped_at_its_bound(case):
+    """A robot 60-80 % faster or 50-70 % slower than its odometry: the scale error stops at
+    +-0.2 (ESTIMATOR "Correction"), the core with the reference."""
+    cfg, drive = case
+    controller = mactrack.MacController(**cfg.kwargs())
+    reference = ref.ReferenceEstimator(cfg)
+    pinned = 0
+    for k, (pose, u, fix) in _calls(drive):
+        controller.step(pose, pose, _ahead(pose), odometry=u, has_position=fix)
+        want = reference.step(pose, u, fix)
+        _assert_matches(controller, want, cfg, k)
+        got = controller.last_estimate["odometry_scale"]
+        assert abs(got) <= ref.SCALE_MAX
+        if abs(want.odometry_scale) == ref.SCALE_MAX:
+            pinned += 1
+            assert got == want.odometry_scale
+    assert pinned > 0

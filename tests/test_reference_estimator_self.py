@@ -168,3 +168,29 @@ def test_reference_holds_its_precision_after_a_fix_far_off():
     """``far_fix`` (NIS ~ 1e8): the two roundings still agree to 1e-7 of rho."""
     for order in (1, 3):
         assert _joseph_spread(*far_fix(order)) <= 1e-7
+
+
+@CI
+@given(augmented, reals(-2.0, 2.0), reals(-0.2, 0.2), periods, st.integers(1, 6))
+def test_scale_column_is_the_derivative_of_the_map_without_a_turn(z, v, s, T, order):
+    """Without a turn the column of s in F, v_odo T (cos, sin)(theta + w T / 2), is the
+    derivative of Phi(z, [(1 + s) v_odo, 0]) in s (central differences, exact: the map is
+    affine in the speed)."""
+    u = np.array([v, 0.0])
+    column = ref.scale_column(z[2], u, ref.scaled_motion(u, s), T)
+    h = 1e-6
+    moved = [ref.taylor_map(z, ref.scaled_motion(u, s + d), T, order)[0] for d in (h, -h)]
+    numeric = (moved[0] - moved[1]) / (2.0 * h)
+    np.testing.assert_allclose(column[:6], numeric, rtol=0, atol=1e-8 * _scale(z, u, T))
+    assert column[ref.SCALE] == 1.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(estimator_cases(drive_options={"steps": (30, 50), "speed_scale": (1.6, 1.8)}))
+def test_scale_error_never_leaves_its_bound(case):
+    """The reference's scale error stays in [-0.2, 0.2] along a drive far faster than its
+    odometry."""
+    cfg, drive = case
+    reference = ref.ReferenceEstimator(cfg)
+    for pose, u, fix in zip(drive.poses, drive.odometry, drive.fixes, strict=True):
+        assert abs(reference.step(pose, u, fix).odometry_scale) <= ref.SCALE_MAX
