@@ -16,6 +16,12 @@
 //! and falls (with the path's curvature, with the floor) with little lag even when noisy fixes
 //! call for long averaging. The estimate is limited to the known bound `|eta| <= rho` of
 //! seed eq. 5.
+//!
+//! The odometry's speed may be off by a scale (soft tyres roll on a smaller radius, wheels
+//! creep): the robot moves `(1 + s) v` for an odometry speed `v`. The filter carries `s` as a
+//! slow random walk, bounded by [`ODOMETRY_SCALE_MAX`], and predicts with the scaled speed;
+//! with an IMU the yaw rate comes from the gyro, the speed still from the scaled odometry.
+//! The position fixes make `s` observable along the track, the skid across it.
 
 use nalgebra::{SMatrix, SVector};
 
