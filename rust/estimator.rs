@@ -704,6 +704,30 @@ mod tests {
     }
 
     #[test]
+    fn with_an_imu_the_speed_still_comes_from_the_scaled_odometry() {
+        // the gyro gives the yaw rate (its bias 0.01 rad/s), the odometry a speed 10 % short
+        let imu = ControllerSettings {
+            position_noise: Some(1e-4),
+            heading_noise_deg: Some(1e-4f64.to_degrees()),
+            gyro_noise: Some(1e-6),
+            accel_noise: Some(1e-4),
+            ..Default::default()
+        };
+        let mut estimator = SkidEstimator::new(imu.estimator_settings());
+        let mut x = [0.0, 0.0, 0.3];
+        let mut estimate = estimator.update(&x, None, None).unwrap();
+        for k in 0..600 {
+            let odometry = [0.4, 0.3 * (0.05 * k as f64).sin()];
+            let moved = [1.1 * odometry[0], odometry[1]];
+            x = exact_unicycle_step(&x, &moved, 0.0, 0.1);
+            let sample = ImuSample { gyro_z: odometry[1] + 0.01, accel: [0.0, moved[0] * moved[1]] };
+            estimate = estimator.update(&x, Some(&odometry), Some(&sample)).unwrap();
+        }
+        assert!((estimate.odometry_scale - 0.1).abs() < 2e-3, "s = {}", estimate.odometry_scale);
+        assert!(estimate.eta.abs() < 1e-3, "eta = {}", estimate.eta);
+    }
+
+    #[test]
     fn the_scale_estimate_stops_at_its_bound() {
         for (factor, bound) in [(1.5, ODOMETRY_SCALE_MAX), (0.5, -ODOMETRY_SCALE_MAX)] {
             let estimate = drive_with_scaled_speed(factor);
