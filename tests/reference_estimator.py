@@ -480,9 +480,9 @@ class ReferenceEstimator:
             return
         self.far_off_fixes = 0
         r = skid_rate_bound(self.cfg)
-        self.P[3:, :] = 0.0
-        self.P[:, 3:] = 0.0
-        self.P[3:, 3:] = np.diag([self.cfg.rho**2, r**2, r**2])
+        self.P[3:6, :] = 0.0
+        self.P[:, 3:6] = 0.0
+        self.P[3:6, 3:6] = np.diag([self.cfg.rho**2, r**2, r**2])
 
     def estimate(self, measured: Array, nis: float, noise: tuple[float, float]) -> Estimate:
         """What the law gets (ESTIMATOR "What the law gets") and what is reported."""
