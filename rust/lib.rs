@@ -24,6 +24,7 @@ pub mod consistency;
 pub mod dynamics;
 pub mod error;
 pub mod estimator;
+pub mod grip_hold;
 pub mod jet;
 pub mod mac;
 pub mod model;

@@ -13,6 +13,7 @@ use core::fmt;
 use crate::bounds::{InputBounds, RateLimit, WheelLimit};
 use crate::error::Error;
 use crate::estimator::{EstimatorSettings, ImuNoise, SkidEstimator};
+use crate::grip_hold::GripHold;
 use crate::mac::{MacLaw, MacSettings, Prediction, ReferenceForm, MAX_DELAY_STEPS};
 use crate::output::OutputMap;
 use crate::solve::SolverSettings;
@@ -524,6 +525,12 @@ controller_settings! {
     /// How fast the accelerometer's bias may drift: spectral density of its random walk.
     [Estimator] "accel_bias_walk" accel_bias_walk: f64 = 0.002,
         unit "m/s^2/sqrt(s)", expected "a number >= 0 [m/s^2/sqrt(s)]", check non_negative;
+    /// How long the law runs as if ignoring the skid after the robot has worked at its grip
+    /// (half the commands of the last second on an input limit or asking a centripetal load
+    /// above half the grip, with `friction` or the assumed 0.3): a skid read then is the
+    /// robot's own slide (`grip_hold` module docs). 0: the estimate is always used.
+    [Estimator] "grip_hold_time" grip_hold_time: f64 = 4.0,
+        unit "s", expected "a number >= 0 [s] (0: never held)", check non_negative;
 }
 
 /// The lateral time constant with the skid estimate and ideal wheels, in sampling periods.
@@ -695,7 +702,9 @@ impl ControllerSettings {
             SkidRateChoice::Extrapolate => SkidRate::Extrapolate,
             SkidRateChoice::Hold => SkidRate::Hold,
         };
-        Ok(MacTracker::new(law, source, rate))
+        let grip = self.friction.unwrap_or(ASSUMED_FRICTION) * GRAVITY * TYRE_LOAD_SHARE;
+        let hold = GripHold::new(grip, self.period, self.grip_hold_time);
+        Ok(MacTracker::new(law, source, rate).with_grip_hold(hold))
     }
 }
 

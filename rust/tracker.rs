@@ -5,8 +5,13 @@
 use crate::consistency::Reliance;
 use crate::error::Error;
 use crate::estimator::{ImuSample, SkidEstimate, SkidEstimator};
+use crate::grip_hold::GripHold;
 use crate::mac::{MacLaw, MacStep, SkidForecast};
 use crate::output::wrap_angle;
+
+/// How close to a limit of the admissible inputs a command counts as on it (the solve's
+/// projection lands on the boundary to rounding).
+const BOUNDARY_TOLERANCE: f64 = 1e-9;
 
 /// Where the law's `eta` comes from.
 #[derive(Clone, Debug)]
@@ -91,12 +96,20 @@ pub struct MacTracker {
     skid: SkidSource,
     rate: SkidRate,
     last_moved: Option<[f64; 2]>,
+    grip_hold: GripHold,
 }
 
 impl MacTracker {
     /// Combines a law and a skid source.
     pub fn new(law: MacLaw, skid: SkidSource, rate: SkidRate) -> Self {
-        Self { law, skid, rate, last_moved: None }
+        Self { law, skid, rate, last_moved: None, grip_hold: GripHold::new(0.0, 1.0, 0.0) }
+    }
+
+    /// The same tracker with the estimate held back while the robot works at its grip
+    /// ([`crate::grip_hold`]).
+    pub fn with_grip_hold(mut self, grip_hold: GripHold) -> Self {
+        self.grip_hold = grip_hold;
+        self
     }
 
     /// The law.
@@ -118,6 +131,7 @@ impl MacTracker {
             SkidSource::Ignore => {}
         }
         self.last_moved = None;
+        self.grip_hold.reset();
     }
 
     /// One control step from what was `sensed`. Its `eta` must be given exactly when the source
@@ -158,6 +172,8 @@ impl MacTracker {
                     }
                 };
                 let Reliance { trust, skid_weight } = estimate.reliance;
+                let (trust, skid_weight) =
+                    if self.grip_hold.holding() { (0.0, 0.0) } else { (trust, skid_weight) };
                 let skid = SkidForecast {
                     eta: skid_weight * estimate.eta,
                     eta_rate: skid_weight * estimate.eta_rate,
@@ -180,6 +196,10 @@ impl MacTracker {
         }
         let step = self.law.step(&pose_used, reference_now, reference_next, skid)?;
         self.last_moved = Some(step.moved);
+        let bounds = &self.law.settings().bounds;
+        let on_boundary =
+            bounds.planes().iter().any(|plane| plane.violation(&step.control) > -BOUNDARY_TOLERANCE);
+        self.grip_hold.record(&step.control, on_boundary);
         Ok(TrackerStep { step, skid, estimate })
     }
 }
