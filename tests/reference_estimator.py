@@ -72,9 +72,12 @@ class EstimatorConfig:
     skid_rate: str = "extrapolate"
 
     def kwargs(self) -> dict:
-        """The configuration as keyword arguments of ``MacController`` estimating the skid."""
+        """The configuration as keyword arguments of ``MacController`` estimating the skid,
+        the grip hold off: what the law gets while the robot works at its grip depends on the
+        law's commands, not on the filter, and is held to its rule in tests/test_grip_hold.py."""
         return {name: getattr(self, name) for name in self.__dataclass_fields__} | {
-            "skid": "estimate"
+            "skid": "estimate",
+            "grip_hold_time": 0.0,
         }
 
     @property
