@@ -1,5 +1,7 @@
 """Monte Carlo studies (docs/montecarlo.md): a configuration with a ``[randomize]`` section,
-run ``N`` times with its draws, each run in the Rust closed loop.
+run ``N`` times with its draws, each run in the Rust closed loop on the kinematic plant, or,
+when the file has a ``[physics]`` section (:mod:`mactrack.physics.world`), in the Python loop on
+the MuJoCo robot.
 
 ``[randomize]`` maps a configuration key (``section.key``, or ``skid.terms[i].key`` for a
 term of the skid profile) to a draw, one of::
@@ -8,6 +10,7 @@ term of the skid profile) to a draw, one of::
     "sim.start_heading_deg" = { normal = [30.0, 10.0] }     # mean, standard deviation
     "robot.c" = { choice = [0.05, 0.1, 0.2] }               # one of the values
     "sensors.seed" = { integers = [0, 1000000] }            # an integer, both ends included
+    "physics.friction" = { uniform = [0.05, 1.0] }          # a key of [physics]
 
 and ``seed`` (an integer >= 0, default 0). Run ``i`` draws its values, in the section's order,
 from ``numpy.random.default_rng(SeedSequence([seed, i]))``: its values depend only on
@@ -22,14 +25,17 @@ import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mactrack.closed_loop import run_batch, run_spec
 from mactrack.config import SECTIONS, Config, config_from_dict
-from mactrack.errors import ConfigError
+from mactrack.errors import ConfigError, MactrackError
 from mactrack.metrics import METRIC_KEYS
+
+if TYPE_CHECKING:
+    from mactrack.physics.world import PhysicsWorld
 
 #: The draws a key can take, with what each needs.
 DRAWS = {
@@ -41,8 +47,22 @@ DRAWS = {
 #: The metrics a study's rows hold (the compute time is left out: it is not the same on two
 #: machines, and rows must be).
 ROW_METRICS = tuple(key for key in METRIC_KEYS if key != "step_time_us")
+#: Runs shipped together to a Dask worker by default: a kinematic run takes milliseconds, a
+#: physics run a good part of a second.
+KINEMATIC_CHUNK = 250
+PHYSICS_CHUNK = 4
 #: The metrics drawn as a CDF and a histogram.
 FIGURE_METRICS = ("rms_pos_settled", "max_pos_settled", "rms_heading_settled", "control_effort")
+
+#: The keys a physics study does not run, and why (the contacts make the skid, MuJoCo the
+#: wheels' response).
+UNUSED_BY_PHYSICS = {
+    "skid.full_speed": "the physics makes its own skid ([skid] is not used): expected a key "
+    "of another section, e.g. physics.friction",
+    "plant.substeps": "the physics steps by physics.timestep_s: expected physics.timestep_s",
+    "plant.wheel_time_constant": "the physics' wheels lag by "
+    "physics.speed_loop_time_constant_s: expected that key",
+}
 
 _TERM_KEY = re.compile(r"^skid\.terms\[(\d+)\]\.(\w+)$")
 _SECTION_KEY = re.compile(r"^(\w+)\.(\w+)$")
@@ -69,12 +89,18 @@ class Draw:
 
 @dataclass(frozen=True)
 class Study:
-    """A base configuration (as TOML-shaped data) and the draws of ``[randomize]``."""
+    """A base configuration (as TOML-shaped data, with its ``[physics]`` table in a physics
+    study) and the draws of ``[randomize]``."""
 
     base: dict[str, Any]
     draws: tuple[Draw, ...]
     seed: int = 0
     base_dir: Path | None = None
+
+    @property
+    def physics(self) -> bool:
+        """Whether the runs are on the MuJoCo robot (the base has ``[physics]``)."""
+        return "physics" in self.base
 
     def parameters(self, index: int) -> dict[str, Any]:
         """The values run ``index`` draws, by key."""
@@ -89,8 +115,19 @@ class Study:
     def config_with(self, values: Mapping[str, Any], where: str) -> Config:
         """The base configuration with ``values`` set, validated as a file is."""
         data = apply_values(self.base, values)
+        data.pop("physics", None)
         try:
             return config_from_dict(data, base_dir=self.base_dir)
+        except ConfigError as error:
+            raise ConfigError(f"{where} of the study: {error}") from None
+
+    def world_with(self, values: Mapping[str, Any], config: Config, where: str) -> PhysicsWorld:
+        """The ``[physics]`` world of a physics study with ``values`` set, checked against
+        the run's ``config``."""
+        from mactrack.physics.world import world_from_dict
+
+        try:
+            return world_from_dict(apply_values(self.base, values)["physics"], config)
         except ConfigError as error:
             raise ConfigError(f"{where} of the study: {error}") from None
 
@@ -133,21 +170,50 @@ def study_from_dict(data: Mapping[str, Any], base_dir: Path | None = None) -> St
             "a Monte Carlo study needs a [randomize] section: keys such as "
             '"skid.terms[0].amplitude" = { uniform = [0.0, 0.08] } (docs/montecarlo.md)'
         )
-    base = config_from_dict(data, base_dir=base_dir)
+    physics = "physics" in data
+    if physics:
+        data = _physics_data(data)
+    base = config_from_dict(
+        {s: keys for s, keys in data.items() if s != "physics"}, base_dir=base_dir
+    )
     seed = randomize.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"randomize.seed = {seed!r}: expected an integer >= 0")
-    draws = tuple(_draw(key, spec, base) for key, spec in randomize.items() if key != "seed")
+    draws = tuple(
+        _draw(key, spec, base, physics) for key, spec in randomize.items() if key != "seed"
+    )
     if not draws:
         raise ConfigError("[randomize] draws nothing: expected at least one key with a draw")
-    study = Study(base.to_dict(), draws, seed, base_dir)
-    study.config(0)  # every key applies, and one draw of each is a valid configuration
+    tables = base.to_dict()
+    if physics:
+        tables["physics"] = dict(data["physics"])
+    study = Study(tables, draws, seed, base_dir)
+    config, values = study.config(0)  # every key applies, one draw of each is a valid run
+    if physics:
+        study.world_with(values, config, "run 0")
     return study
 
 
-def _draw(key: str, spec: Any, base: Config) -> Draw:
+def _physics_data(data: Mapping[str, Any]) -> dict[str, Any]:
+    """Study data with its ``physics.case`` resolved (:func:`~mactrack.physics.world.resolve_case`);
+    a missing ``mujoco`` is an error that says which extra to install."""
+    try:
+        from mactrack.physics.world import resolve_case
+    except ModuleNotFoundError as missing:
+        if missing.name != "mujoco":
+            raise
+        raise MactrackError(
+            "a study with [physics] runs on MuJoCo, which is not installed; install the physics "
+            "extra: pip install 'mactrack[physics]'"
+        ) from None
+    return resolve_case(data)
+
+
+def _draw(key: str, spec: Any, base: Config, physics: bool) -> Draw:
     where = f"randomize.{key!s}"
     term = _TERM_KEY.match(key)
+    if term and physics:
+        raise ConfigError(f"{where}: {UNUSED_BY_PHYSICS['skid.full_speed']}")
     if term:
         index, name = int(term.group(1)), term.group(2)
         terms = base.skid.terms
@@ -157,6 +223,21 @@ def _draw(key: str, spec: Any, base: Config) -> Draw:
             )
         if name == "kind" or not hasattr(terms[index], name):
             raise ConfigError(f"{where}: skid.terms[{index}] has no key {name!r}")
+    elif key.startswith("physics."):
+        if not physics:
+            raise ConfigError(
+                f"{where}: the study has no [physics] section: expected one (e.g. [physics] "
+                'case = "fig8-fast-flying") to run on MuJoCo, or a key of another section'
+            )
+        from mactrack.physics.world import WORLD_KEYS
+
+        if key.removeprefix("physics.") not in WORLD_KEYS or key == "physics.case":
+            raise ConfigError(
+                f"{where}: expected physics.<key> with a key of "
+                + ", ".join(k for k in WORLD_KEYS if k != "case")
+            )
+    elif physics and key in UNUSED_BY_PHYSICS:
+        raise ConfigError(f"{where}: {UNUSED_BY_PHYSICS[key]}")
     else:
         match = _SECTION_KEY.match(key)
         if (
@@ -167,7 +248,7 @@ def _draw(key: str, spec: Any, base: Config) -> Draw:
         ):
             raise ConfigError(
                 f"{where}: expected section.key (one of the sections "
-                f"{', '.join(SECTIONS)}) or skid.terms[i].key"
+                f"{', '.join([*SECTIONS, 'physics'])}) or skid.terms[i].key"
             )
         if match.group(1) == "sensors" and base.sensors is None:
             raise ConfigError(f"{where}: the configuration has no [sensors] to randomize")
@@ -202,20 +283,54 @@ def _draw(key: str, spec: Any, base: Config) -> Draw:
 def run_chunk(
     study: Study, indices: Sequence[int], threads: int | None = 1
 ) -> list[dict[str, Any]]:
-    """The rows of the runs ``indices`` of ``study``, their runs on ``threads`` threads: the
-    run's index, its drawn values, its metrics (:data:`ROW_METRICS`) and ``error`` (empty, or
-    why the run stopped). What a Dask worker runs for a chunk."""
+    """The rows of the runs ``indices`` of ``study``: the run's index, its drawn values, its
+    metrics (:data:`ROW_METRICS`, and in a physics study the measured skid) and ``error``
+    (empty, or why the run stopped). Kinematic runs go on ``threads`` threads of the Rust
+    loop, physics runs one after the other here (``threads`` must be 1 or None). What a Dask
+    worker runs for a chunk."""
+    if study.physics:
+        if threads not in (None, 1):
+            raise ConfigError(
+                f"threads = {threads}: a physics study runs in the Python loop, one run at a "
+                "time in a process; expected 1, or a Dask cluster (--workers) for more"
+            )
+        return [_physics_row(study, index) for index in indices]
     drawn = [study.config(i) for i in indices]
     results = run_batch([run_spec(config) for config, _ in drawn], threads=threads)
-    rows = []
-    for index, (_, values), result in zip(indices, drawn, results, strict=True):
-        row: dict[str, Any] = {"run": index, **values}
-        metrics = result["metrics"] or {}
-        for key in ROW_METRICS:
-            row[key] = metrics.get(key, math.nan)
-        row["error"] = result["error"] or ""
-        rows.append(row)
-    return rows
+    return [
+        _row(index, values, result["metrics"], result["error"] or "", ROW_METRICS)
+        for index, (_, values), result in zip(indices, drawn, results, strict=True)
+    ]
+
+
+def _physics_row(study: Study, index: int) -> dict[str, Any]:
+    """The row of run ``index`` of a physics study, on the MuJoCo robot."""
+    from mactrack.physics.world import SKID_ROW_METRICS, run_metrics
+
+    config, values = study.config(index)
+    world = study.world_with(values, config, f"run {index}")
+    keys = (*ROW_METRICS, *SKID_ROW_METRICS)
+    try:
+        metrics = run_metrics(config, world)
+    except MactrackError as error:
+        return _row(index, values, None, str(error), keys)
+    return _row(index, values, metrics, "", keys)
+
+
+def _row(
+    index: int,
+    values: Mapping[str, Any],
+    metrics: Mapping[str, Any] | None,
+    error: str,
+    keys: Sequence[str],
+) -> dict[str, Any]:
+    """A row: the run's index, its drawn values, its metrics of ``keys`` (NaN when it has
+    none) and ``error``."""
+    row: dict[str, Any] = {"run": index, **values}
+    for key in keys:
+        row[key] = (metrics or {}).get(key, math.nan)
+    row["error"] = error
+    return row
 
 
 def chunks(runs: int, size: int) -> list[list[int]]:
@@ -229,14 +344,17 @@ def run_study(
     *,
     threads: int | None = None,
     client: Any = None,
-    chunk_size: int = 250,
+    chunk_size: int | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Every run's row, in the order of the runs: here on ``threads`` threads (None: all
-    cores), or on the Dask ``client``'s cluster in chunks of ``chunk_size`` runs.
-    ``progress(n)`` is told each time ``n`` more runs are done."""
+    cores; a physics study runs here one run at a time), or on the Dask ``client``'s cluster
+    in chunks of ``chunk_size`` runs (None: :data:`KINEMATIC_CHUNK` or
+    :data:`PHYSICS_CHUNK`). ``progress(n)`` is told each time ``n`` more runs are done."""
     if runs < 1:
         raise ValueError(f"runs = {runs}: expected at least 1")
+    if chunk_size is None:
+        chunk_size = PHYSICS_CHUNK if study.physics else KINEMATIC_CHUNK
     pieces = chunks(runs, chunk_size)
     rows: list[dict[str, Any]] = []
     if client is None:
@@ -301,12 +419,16 @@ def worst_runs(
     return sorted(rows, key=badness, reverse=True)[:count]
 
 
-def config_toml(config: Config) -> str:
-    """``config`` as a TOML file that :func:`mactrack.load_config` reads back."""
+def config_toml(config: Config, world: PhysicsWorld | None = None) -> str:
+    """``config`` as a TOML file that :func:`mactrack.load_config` reads back; with the
+    ``[physics]`` table of ``world``, a file that ``mactrack physics --config`` reads."""
     from mactrack.config_reference import toml_value
 
     lines: list[str] = []
-    for section, keys in config.to_dict().items():
+    tables = config.to_dict()
+    if world is not None:
+        tables["physics"] = world.to_dict()
+    for section, keys in tables.items():
         lines.append(f"[{section}]")
         for key, value in keys.items():
             if section == "skid" and key == "terms":

@@ -21,13 +21,16 @@ def register(subparsers: Any) -> None:
         "montecarlo",
         description=(
             "Runs the configuration of --config --runs times, each run with its own draws of "
-            "the [randomize] section (docs/montecarlo.md), in the Rust closed loop. Writes "
+            "the [randomize] section (docs/montecarlo.md): in the Rust closed loop on the "
+            "kinematic plant, or, when the file has a [physics] section, in the Python loop on "
+            "the MuJoCo robot (one run at a time per process; --workers for more). Writes "
             "OUT/runs.parquet (OUT/runs.csv without pyarrow; one row per run: its drawn "
             "values, metrics and solver failures), OUT/summary.json (p50, p95, p99 and max of "
             "each metric, failures, runs per second), a CDF and a histogram of the main metrics "
             "(OUT/cdf-<metric>.png, OUT/hist-<metric>.png), and the worst runs by "
             "rms_pos_settled as configurations OUT/worst/run-<i>.toml to replay with "
-            "`mactrack simulate`. Rows are the same whichever way the runs are spread."
+            "`mactrack simulate` (`mactrack physics` for a physics study). Rows are the same "
+            "whichever way the runs are spread."
         ),
     )
     parser.add_argument("--config", required=True, type=Path, metavar="FILE")
@@ -49,7 +52,10 @@ def register(subparsers: Any) -> None:
         help="use the running Dask cluster of this scheduler, e.g. tcp://10.0.0.2:8786",
     )
     parser.add_argument(
-        "--chunk", type=int, default=250, metavar="N", help="runs shipped together (default 250)"
+        "--chunk",
+        type=int,
+        metavar="N",
+        help="runs shipped together (default 250; 4 in a physics study)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
@@ -105,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
         if args.scheduler
         else f"LocalCluster of {args.workers} workers"
         if args.workers
+        else "1 process"
+        if study.physics
         else f"{args.threads or 'all'} threads"
     )
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
@@ -112,9 +120,11 @@ def run(args: argparse.Namespace) -> int:
     worst_dir = out / "worst"
     worst_dir.mkdir(exist_ok=True)
     for row in worst_runs(rows, count=WORST_RUNS):
-        config, _ = study.config(int(row["run"]))
+        where = f"run {int(row['run'])}"
+        config, values = study.config(int(row["run"]))
+        world = study.world_with(values, config, where) if study.physics else None
         (worst_dir / f"run-{int(row['run']):06d}.toml").write_text(
-            config_toml(config), encoding="utf-8"
+            config_toml(config, world), encoding="utf-8"
         )
     settled = summary["metrics"].get("rms_pos_settled")
     line = f"{len(rows)} runs in {wall:.1f} s ({summary['runs_per_s']:.0f} runs/s)"

@@ -110,6 +110,17 @@ class RobotBuild:
             raise ConfigError(f"friction = {friction!r}: expected a finite number > 0")
         return friction * GRAVITY_M_S2 * self.tyre_load_share(robot)
 
+    def substeps(self, period_s: float) -> int:
+        """How many physics timesteps make one sampling period of ``period_s`` [s] (a whole
+        number of them, else an error)."""
+        steps = int(round(period_s / self.timestep_s))
+        if steps < 1 or abs(steps * self.timestep_s - period_s) > 1e-9:
+            raise ConfigError(
+                f"timestep_s = {self.timestep_s}: expected controller.T = {period_s} [s] to "
+                "be a whole number of physics timesteps"
+            )
+        return steps
+
     def wheel_damping(self, wheel_radius: float) -> float:
         """The velocity gain ``kv`` [N m s/rad] that gives a wheel carrying half the robot
         (its own axial inertia plus ``m r^2 / 2``) the speed-loop time constant."""

@@ -25,7 +25,6 @@ import mujoco
 import numpy as np
 
 from mactrack.config import Config
-from mactrack.errors import ConfigError
 from mactrack.imu import ImuMeans
 from mactrack.kinematics import CommandLine, body_speeds, wheel_speeds
 from mactrack.metrics import wrap_angle
@@ -50,12 +49,7 @@ class MujocoPlant:
         self.data = mujoco.MjData(self.model)
         period = config.controller.T
         self.period = period
-        self.substeps = int(round(period / self.build.timestep_s))
-        if self.substeps < 1 or abs(self.substeps * self.build.timestep_s - period) > 1e-9:
-            raise ConfigError(
-                f"timestep_s = {self.build.timestep_s}: expected controller.T = {period} [s] to "
-                "be a whole number of physics timesteps"
-            )
+        self.substeps = self.build.substeps(period)
         self._commands = CommandLine(self.robot, config.plant.delay_steps)
         self._heading = 0.0
         self._left = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_ACTUATOR, "wheel_left")
