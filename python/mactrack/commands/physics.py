@@ -11,7 +11,6 @@ from typing import Any
 
 from mactrack.commands.bags import add_bag_argument, check_new_bag, run_bag_name
 from mactrack.commands.checks import add_strict_argument, check_before_run
-from mactrack.config import load_config
 from mactrack.errors import ConfigError, MactrackError
 from mactrack.experiments import Progress, Run, run_jobs
 from mactrack.reports import console_line, write_rows
@@ -43,8 +42,9 @@ def register(subparsers: Any) -> None:
             "when named. "
             "Writes OUT/physics.json (one row per run), OUT/physics.md (the table) and, per "
             "case and friction, the paths and the skid velocity as PNG. A configuration of "
-            "--config is checked before the run as simulate checks it. Needs mujoco (the "
-            "'physics' extra)."
+            "--config is checked before the run as simulate checks it; its [physics] section, "
+            "if any (a Monte Carlo run's, docs/montecarlo.md), gives the robot's build, the "
+            "start and the friction (unless --friction). Needs mujoco (the 'physics' extra)."
         ),
     )
     source = parser.add_mutually_exclusive_group()
@@ -87,17 +87,20 @@ def run(args: argparse.Namespace) -> int:
         from mactrack.physics.cases import PHYSICS_CASES
         from mactrack.physics.plots import save_physics_figures
         from mactrack.physics.report import physics_table
+        from mactrack.physics.world import PhysicsWorld, load_world_config
     except ModuleNotFoundError as missing:
         if missing.name != "mujoco":
             raise
         raise MactrackError(
             "mujoco is not installed; install the physics extra: pip install 'mactrack[physics]'"
         ) from None
+    given: PhysicsWorld | None = None
     if args.config is not None:
-        config = load_config(args.config)
+        config, given = load_world_config(args.config)
         # the skid comes from the contacts: [skid] is not run, so it is not checked
         check_before_run(config.with_changes({"skid": {}}), "physics", args.strict)
-        sources = [(args.config.stem, config, args.rolling_start)]
+        start = args.rolling_start or (given is not None and given.rolling_start)
+        sources = [(args.config.stem, config, start)]
     else:
         if args.rolling_start:
             raise ConfigError("--rolling-start applies to --config; each case has its own start")
@@ -109,14 +112,26 @@ def run(args: argparse.Namespace) -> int:
             (name, PHYSICS_CASES[name].config(), PHYSICS_CASES[name].rolling_start)
             for name in names
         ]
-    frictions = tuple(args.friction) if args.friction else DEFAULT_FRICTIONS
+    frictions = (
+        tuple(args.friction)
+        if args.friction
+        else (given.friction,)
+        if given is not None
+        else DEFAULT_FRICTIONS
+    )
     check_new_bag(args.bag)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     jobs = [
         job
         for case, config, rolling_start in sources
-        for job in physics_jobs(config, frictions, rolling_start=rolling_start, case=case)
+        for job in physics_jobs(
+            config,
+            frictions,
+            build=given.build if given is not None else None,
+            rolling_start=rolling_start,
+            case=case,
+        )
     ]
     progress = Progress(line=_line)
     runs = list(run_jobs(jobs, progress))

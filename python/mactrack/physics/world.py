@@ -14,16 +14,19 @@ Its keys, each one a ``[randomize]`` key as ``physics.<key>`` may draw (``case``
   ``contact_time_constant_s`` (the tyres' softness), ... (default: the build's).
 
 The geometry (``wheel_radius``, ``axle_length``, ``c``) stays in ``[robot]``: the model and the
-controller share it.
+controller share it. ``mactrack physics --config`` reads a file with this section
+(:func:`load_world_config`): a Monte Carlo run written out replays there.
 """
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
-from mactrack.config import Config
+from mactrack.config import Config, config_from_dict, load_config
 from mactrack.errors import ConfigError
 from mactrack.physics.build import RobotBuild, robot_mjcf
 from mactrack.physics.cases import PHYSICS_CASES
@@ -127,3 +130,21 @@ def world_from_dict(raw: Mapping[str, Any], config: Config) -> PhysicsWorld:
     except ConfigError as error:
         raise ConfigError(f"physics.{error}") from None
     return world
+
+
+def load_world_config(path: Path) -> tuple[Config, PhysicsWorld | None]:
+    """A configuration file and its ``[physics]`` world (None without the section), each
+    checked as :func:`mactrack.load_config` and :func:`world_from_dict` check them."""
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError):
+        data = {}  # the loader says what is wrong with the file
+    if "physics" not in data:
+        return load_config(path), None
+    data = resolve_case(data)
+    config = config_from_dict(
+        {section: keys for section, keys in data.items() if section != "physics"},
+        base_dir=path.parent,
+        source=path.resolve(),
+    )
+    return config, world_from_dict(data["physics"], config)
