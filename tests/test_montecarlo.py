@@ -2,11 +2,13 @@
 ``(seed, run)``, bad sections are refused naming the key, ``mactrack montecarlo`` writes its
 rows, summary, figures and the worst runs' configurations, which ``mactrack simulate``
 replays to the same metrics; the same rows on threads and on Dask clusters (a LocalCluster,
-and a ``dask scheduler`` with two ``dask worker`` processes)."""
+and a ``dask scheduler`` with two ``dask worker`` processes, a study on the MuJoCo robot
+among them when mujoco is installed)."""
 
 from __future__ import annotations
 
 import csv
+import importlib.util
 import json
 import math
 import os
@@ -57,9 +59,25 @@ seed = 11
 "robot.c" = { choice = [0.08, 0.1, 0.12] }
 """
 
+#: A short study on the MuJoCo robot (tests/test_montecarlo_physics.py has more).
+PHYSICS_STUDY = """
+[physics]
+case = "fig8-fast-flying"
 
-def _study(tmp_path: Path, text: str = STUDY) -> Path:
-    path = tmp_path / "study.toml"
+[sim]
+duration = 6.0
+
+[metrics]
+settle_time = 2.0
+
+[randomize]
+"physics.friction" = { uniform = [0.3, 1.0] }
+"physics.body_mass_kg" = { uniform = [6.0, 10.0] }
+"""
+
+
+def _study(tmp_path: Path, text: str = STUDY, name: str = "study.toml") -> Path:
+    path = tmp_path / name
     path.write_text(text)
     return path
 
@@ -242,6 +260,12 @@ def test_rows_through_a_scheduler_and_two_worker_processes(tmp_path: Path) -> No
         )  # fmt: skip
         assert done.returncode == 0, done.stderr
         assert json.loads((tmp_path / "mc" / "summary.json").read_text())["runs"] == 6
+        if importlib.util.find_spec("mujoco") is not None:
+            physics = load_study(_study(tmp_path, PHYSICS_STUDY, "physics.toml"))
+            with distributed.Client(address, timeout="60s") as client:
+                shipped = run_study(physics, 4, client=client, chunk_size=1)
+            assert shipped == run_study(physics, 4)
+            assert len({row["rms_pos_settled"] for row in shipped}) == 4
     finally:
         for process in reversed(processes):
             process.terminate()
