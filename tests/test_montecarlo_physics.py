@@ -198,3 +198,24 @@ def test_command_refuses_threads_for_a_physics_study(tmp_path: Path) -> None:
     )  # fmt: skip
     assert done.returncode == 2
     assert "threads = 2: a physics study runs in the Python loop" in done.stderr
+
+
+def test_the_documented_physics_study_runs(tmp_path: Path) -> None:
+    root = Path(__file__).resolve().parents[1]
+    page = (root / "docs" / "montecarlo.md").read_text(encoding="utf-8")
+    section = page[page.index("## Physics studies") :]
+    block = section[
+        section.index("```toml\n") + 8 : section.index("```\n", section.index("```toml"))
+    ]
+    documented = load_study(_study(tmp_path, block))
+    bench = root / "benches" / "montecarlo-physics-fig8-fast.toml"
+    # the page shows the bench's study, its draws as they are
+    assert {d.key: d for d in documented.draws}.items() <= {
+        d.key: d for d in load_study(bench).draws
+    }.items()
+    done = run_mactrack(
+        "montecarlo", "--config", str(bench), "--runs", "2", "--out", "mcp", "--no-progress",
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert [row["error"] for row in _rows(tmp_path / "mcp")] == ["", ""]

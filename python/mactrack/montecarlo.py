@@ -176,6 +176,10 @@ def study_from_dict(data: Mapping[str, Any], base_dir: Path | None = None) -> St
     base = config_from_dict(
         {s: keys for s, keys in data.items() if s != "physics"}, base_dir=base_dir
     )
+    if physics:
+        from mactrack.physics.world import world_from_dict
+
+        world_from_dict(data["physics"], base)  # the base's own world, before any draw
     seed = randomize.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"randomize.seed = {seed!r}: expected an integer >= 0")
