@@ -235,10 +235,9 @@ def _draw(key: str, spec: Any, base: Config, physics: bool) -> Draw:
             )
         from mactrack.physics.world import WORLD_KEYS
 
-        if key.removeprefix("physics.") not in WORLD_KEYS or key == "physics.case":
+        if key.removeprefix("physics.") not in WORLD_KEYS:
             raise ConfigError(
-                f"{where}: expected physics.<key> with a key of "
-                + ", ".join(k for k in WORLD_KEYS if k != "case")
+                f"{where}: expected physics.<key> with a key of {', '.join(WORLD_KEYS)}"
             )
     elif physics and key in UNUSED_BY_PHYSICS:
         raise ConfigError(f"{where}: {UNUSED_BY_PHYSICS[key]}")

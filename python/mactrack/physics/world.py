@@ -2,7 +2,7 @@
 floor its runs use. A study with this section runs each draw on the physics
 (:func:`~mactrack.physics.loop.simulate_physics`) instead of the kinematic plant.
 
-Its keys, each one a ``[randomize]`` key as ``physics.<key>`` may draw (``case`` aside):
+Its keys, each of them but ``case`` one a ``[randomize]`` key ``physics.<key>`` may draw:
 
 - ``case``: a case of :data:`~mactrack.physics.cases.PHYSICS_CASES`, whose configuration is the
   study's base (the file's sections change it) and whose start is the default;
@@ -36,8 +36,8 @@ from mactrack.sim import SimResult
 
 #: The keys of :class:`RobotBuild` a ``[physics]`` section may set.
 BUILD_KEYS = tuple(f.name for f in fields(RobotBuild))
-#: Every key of ``[physics]``.
-WORLD_KEYS = ("case", "friction", "rolling_start", *BUILD_KEYS)
+#: The keys of a world, each drawn as ``physics.<key>`` (``[physics]`` has ``case`` besides).
+WORLD_KEYS = ("friction", "rolling_start", *BUILD_KEYS)
 #: What a physics run adds to its row beyond the metrics of docs/scenarios.md: the skid the
 #: contacts produced (seed eq. 5) [m/s], as :func:`~mactrack.physics.sweep.skid_metrics`.
 SKID_ROW_METRICS = ("rms_eta_settled", "max_abs_eta", "rms_eta_error_settled")
@@ -104,13 +104,11 @@ def world_from_dict(raw: Mapping[str, Any], config: Config) -> PhysicsWorld:
     """The world of a ``[physics]`` table (``case`` resolved, :func:`resolve_case`), checked
     against ``config``: the robot must stand on its contacts with ``[robot]``'s geometry, and
     ``controller.T`` must be a whole number of physics timesteps. Errors name the key."""
-    unknown = sorted(set(raw) - set(WORLD_KEYS) - {"case"})
+    unknown = sorted(set(raw) - set(WORLD_KEYS))
     if unknown:
         raise ConfigError(
-            f"unknown key physics.{unknown[0]}: expected one of {', '.join(WORLD_KEYS)}"
+            f"unknown key physics.{unknown[0]}: expected case or one of {', '.join(WORLD_KEYS)}"
         )
-    if "case" in raw:
-        raise ConfigError(f"physics.case = {raw['case']!r}: expected the case to be resolved")
     rolling_start = raw.get("rolling_start", False)
     if not isinstance(rolling_start, bool):
         raise ConfigError(f"physics.rolling_start = {rolling_start!r}: expected true or false")
