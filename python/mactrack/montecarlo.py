@@ -54,11 +54,13 @@ PHYSICS_CHUNK = 4
 #: The metrics drawn as a CDF and a histogram.
 FIGURE_METRICS = ("rms_pos_settled", "max_pos_settled", "rms_heading_settled", "control_effort")
 
-#: The keys a physics study does not run, and why (the contacts make the skid, MuJoCo the
-#: wheels' response).
+#: Why a physics study draws no ``[skid]`` key, and the other keys it does not run.
+NO_SKID_IN_PHYSICS = (
+    "the physics makes its own skid ([skid] is not used): expected a key of another section, "
+    "e.g. physics.friction"
+)
 UNUSED_BY_PHYSICS = {
-    "skid.full_speed": "the physics makes its own skid ([skid] is not used): expected a key "
-    "of another section, e.g. physics.friction",
+    "skid.full_speed": NO_SKID_IN_PHYSICS,
     "plant.substeps": "the physics steps by physics.timestep_s: expected physics.timestep_s",
     "plant.wheel_time_constant": "the physics' wheels lag by "
     "physics.speed_loop_time_constant_s: expected that key",
@@ -217,7 +219,7 @@ def _draw(key: str, spec: Any, base: Config, physics: bool) -> Draw:
     where = f"randomize.{key!s}"
     term = _TERM_KEY.match(key)
     if term and physics:
-        raise ConfigError(f"{where}: {UNUSED_BY_PHYSICS['skid.full_speed']}")
+        raise ConfigError(f"{where}: {NO_SKID_IN_PHYSICS}")
     if term:
         index, name = int(term.group(1)), term.group(2)
         terms = base.skid.terms
