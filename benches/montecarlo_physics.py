@@ -2,9 +2,10 @@
 Dask LocalCluster of one worker process and of two, in one run (docs/montecarlo.md).
 
 Prints, with the machine's load average before and after: the median wall time of the study
-over ``--repeats`` on each cluster, its runs per second, the two workers' speed-up over one,
-and whether both gave the rows of the serial run. Each cluster is started and its workers have
-imported the physics before the clock starts.
+over ``--repeats`` on each cluster, its runs per second, the CPU time its workers spent over
+that wall time (the cores they got: on a machine shared with other work, less than their
+number), the two workers' speed-up over one, and whether both gave the rows of the serial run.
+Each cluster is started and its workers have imported the physics before the clock starts.
 
     python benches/montecarlo_physics.py [--runs 32] [--chunk 4] [--repeats 5]
 """
@@ -31,8 +32,9 @@ def _import_physics() -> None:
 
 def _timed_runs(
     study: Study, workers: int, runs: int, chunk: int, repeats: int
-) -> tuple[list[float], list[dict[str, Any]]]:
-    """The wall times of ``repeats`` studies on a LocalCluster of ``workers``, and the rows."""
+) -> tuple[list[float], list[float], list[dict[str, Any]]]:
+    """The wall times of ``repeats`` studies on a LocalCluster of ``workers``, the CPU time
+    its worker processes spent in each, and the rows."""
     with (
         LocalCluster(
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
@@ -40,12 +42,15 @@ def _timed_runs(
         Client(cluster) as client,
     ):
         client.run(_import_physics)
-        times, rows = [], []
+        times, cpu, rows = [], [], []
         for _ in range(repeats):
+            cpu_before = client.run(time.process_time)
             started = time.perf_counter()
             rows = run_study(study, runs, client=client, chunk_size=chunk)
             times.append(time.perf_counter() - started)
-    return times, rows
+            cpu_after = client.run(time.process_time)
+            cpu.append(sum(cpu_after[w] - cpu_before[w] for w in cpu_after))
+    return times, cpu, rows
 
 
 def main() -> None:
@@ -62,12 +67,14 @@ def main() -> None:
     print(f"serial, this process: {args.runs} runs in {serial_s:.2f} s")
     medians = {}
     for workers in (1, 2):
-        times, rows = _timed_runs(study, workers, args.runs, args.chunk, args.repeats)
+        times, cpu, rows = _timed_runs(study, workers, args.runs, args.chunk, args.repeats)
         medians[workers] = statistics.median(times)
         every = ", ".join(f"{t:.2f}" for t in times)
+        cores = statistics.median(c / t for c, t in zip(cpu, times, strict=True))
         print(
             f"LocalCluster of {workers}: median {medians[workers]:.2f} s "
-            f"({args.runs / medians[workers]:.1f} runs/s; all {every} s); rows "
+            f"({args.runs / medians[workers]:.1f} runs/s; all {every} s), the workers got "
+            f"{cores:.2f} cores; rows "
             f"{'the same as' if rows == serial else 'NOT the same as'} the serial run's"
         )
     print(f"2 workers over 1: {medians[1] / medians[2]:.2f}x")
