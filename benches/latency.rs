@@ -4,6 +4,8 @@
 //!   figure-eight, replaying the poses of a closed-loop run so that only the law is timed.
 //! - `mac_step_with_estimation`: the same with the skid estimated online (the EKF update and
 //!   the law), on the poses of a run under skid.
+//! - `mac_step_with_estimation_imu`: the same with an IMU's sample fused at every step (the
+//!   gyro as the yaw rate, the lateral accelerometer), both sensors biased.
 //! - `mac_step_with_wheel_lag`: `mac_step` with a 50 ms wheel lag in the law's model (the
 //!   lagged Taylor map over 4 substeps), on the poses of a run of a robot whose wheels lag so.
 //! - `taylor_step/{value,with_jacobian}/M`: `Phi_T^M` of eq. 6 for orders 1-8, value only and
@@ -16,7 +18,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use mactrack::plant::{exact_unicycle_step, lagged_period};
 use mactrack::ring::{Dual, Ring};
 use mactrack::taylor::{taylor_map_by_jets_of_order, taylor_map_of_order};
-use mactrack::{ControllerSettings, MacLaw, Sensed, SkidForecast, SkiddingUnicycle};
+use mactrack::{ControllerSettings, ImuSample, MacLaw, Sensed, SkidForecast, SkiddingUnicycle};
 
 const PERIOD: f64 = 0.1;
 
@@ -119,6 +121,40 @@ fn mac_step_with_estimation(c: &mut Criterion) {
     });
 }
 
+fn mac_step_with_estimation_imu(c: &mut Criterion) {
+    let reference: Vec<[f64; 3]> = (0..=800).map(figure_eight).collect();
+    let mut tracker = ControllerSettings::default().tracker().expect("default settings are valid");
+    // a run under a skid of 0.05 m/s with an IMU at H whose gyro reads 0.01 rad/s and whose
+    // accelerometer reads 0.03 m/s^2 high (the constant skid adds no lateral acceleration)
+    let eta = 0.05;
+    let imu = |applied: &[f64; 2]| ImuSample {
+        gyro_z: applied[1] + 0.01,
+        accel: [0.0, applied[0] * applied[1] + 0.03],
+    };
+    let mut sensed = vec![Sensed::pose([0.0, 0.0, 30f64.to_radians()])];
+    for k in 0..799 {
+        let step = tracker.step(&sensed[k], &reference[k], &reference[k + 1]).expect("finite");
+        let applied = step.step.applied;
+        let pose = exact_unicycle_step(&sensed[k].pose, &applied, eta, PERIOD);
+        sensed.push(Sensed { imu: Some(imu(&applied)), ..Sensed::pose(pose) });
+    }
+    tracker.reset();
+    let mut k = 0usize;
+    c.bench_function("mac_step_with_estimation_imu", |b| {
+        b.iter(|| {
+            let step = tracker
+                .step(black_box(&sensed[k]), &reference[k], &reference[k + 1])
+                .expect("finite arguments");
+            k += 1;
+            if k == sensed.len() {
+                k = 0;
+                tracker.reset();
+            }
+            step.step.control
+        })
+    });
+}
+
 fn taylor_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("taylor_step");
     let (x, u, eta) = ([0.3, -0.2, 0.8], [0.4, 0.6], 0.03);
@@ -156,5 +192,12 @@ fn taylor_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, mac_step, mac_step_with_estimation, mac_step_with_wheel_lag, taylor_step);
+criterion_group!(
+    benches,
+    mac_step,
+    mac_step_with_estimation,
+    mac_step_with_estimation_imu,
+    mac_step_with_wheel_lag,
+    taylor_step
+);
 criterion_main!(benches);

@@ -17,8 +17,11 @@
 //! call for long averaging. The estimate is limited to the known bound `|eta| <= rho` of
 //! seed eq. 5.
 
+mod covariance;
+
 use nalgebra::{SMatrix, SVector};
 
+use self::covariance::{joseph, propagate, scale_pose, Covariance, Keep, ProcessNoise, Transition};
 use crate::consistency::{Consistency, Reliance};
 use crate::error::{check_finite, Error};
 use crate::model::SkidAugmentedUnicycle;
@@ -49,8 +52,9 @@ const STATES: usize = 8;
 const GYRO_BIAS: usize = 6;
 /// The state of the lateral accelerometer's bias [m/s^2].
 const ACCEL_BIAS: usize = 7;
+/// The states that carry the filter while the IMU's biases are uncoupled ([`covariance`]).
+const UNCOUPLED: usize = 6;
 type StateVector = SVector<f64, STATES>;
-type StateMatrix = SMatrix<f64, STATES, STATES>;
 
 /// The means over the last period of an IMU at H (DU ROBO protocol 1.1, docs/protocol.md):
 /// the yaw rate and the body-frame acceleration of H, gravity removed.
@@ -138,12 +142,16 @@ pub struct SkidEstimate {
 #[derive(Clone, Debug)]
 pub struct SkidEstimator {
     settings: EstimatorSettings,
-    /// The process noise of the skid's chain, the same every period.
-    skid_process_noise: StateMatrix,
+    /// The process noise of the skid's chain and of the biases, the same every period (its
+    /// pose block is zero).
+    constant_process_noise: ProcessNoise,
     noise_floor: NoiseFloor,
     consistency: Consistency,
     state: Option<StateVector>,
-    covariance: StateMatrix,
+    covariance: Covariance,
+    /// Whether an IMU sample has coupled the biases to the rest since the filter started: until
+    /// then only the first [`UNCOUPLED`] states are in play.
+    biases_coupled: bool,
     /// The noise learned at the last sample.
     learned: LearnedNoise,
     reliance: Reliance,
@@ -155,7 +163,7 @@ impl SkidEstimator {
     /// A filter with settings from validated [`crate::settings::ControllerSettings`].
     pub fn new(settings: EstimatorSettings) -> Self {
         let t = settings.period;
-        let mut q = StateMatrix::zeros();
+        let mut q = ProcessNoise::default();
         // the chain eta <- eta_rate <- eta_accel <- white jerk, discretised exactly
         let qj = settings.eta_jerk_noise.powi(2);
         let jerk = [
@@ -165,18 +173,17 @@ impl SkidEstimator {
         ];
         for (i, row) in jerk.iter().enumerate() {
             for (j, &value) in row.iter().enumerate() {
-                q[(3 + i, 3 + j)] = qj * value;
+                q.skid[i][j] = qj * value;
             }
         }
         // white noise on eta_rate (through eta) and on eta itself
         let qr = settings.eta_rate_noise.powi(2);
-        q[(3, 3)] += qr * t.powi(3) / 3.0 + settings.eta_noise.powi(2) * t;
-        q[(3, 4)] += qr * t * t / 2.0;
-        q[(4, 3)] += qr * t * t / 2.0;
-        q[(4, 4)] += qr * t;
+        q.skid[0][0] += qr * t.powi(3) / 3.0 + settings.eta_noise.powi(2) * t;
+        q.skid[0][1] += qr * t * t / 2.0;
+        q.skid[1][0] += qr * t * t / 2.0;
+        q.skid[1][1] += qr * t;
         if let Some(imu) = settings.imu {
-            q[(GYRO_BIAS, GYRO_BIAS)] = imu.gyro_bias_walk.powi(2) * t;
-            q[(ACCEL_BIAS, ACCEL_BIAS)] = imu.accel_bias_walk.powi(2) * t;
+            q.biases = [imu.gyro_bias_walk.powi(2) * t, imu.accel_bias_walk.powi(2) * t];
         }
         let noise_floor = NoiseFloor::new(
             settings.position_noise.unwrap_or(PRIOR_POSITION_NOISE),
@@ -184,11 +191,12 @@ impl SkidEstimator {
         );
         Self {
             settings,
-            skid_process_noise: q,
+            constant_process_noise: q,
             noise_floor,
             consistency: Consistency::default(),
             state: None,
-            covariance: StateMatrix::zeros(),
+            covariance: [[0.0; STATES]; STATES],
+            biases_coupled: false,
             learned: noise_floor.learned(),
             reliance: Reliance::default(),
             inconsistent_fixes: 0,
@@ -269,7 +277,7 @@ impl SkidEstimator {
             z0[0] = pose[0];
             z0[1] = pose[1];
             z0[2] = pose[2];
-            let mut p0 = StateVector::zeros();
+            let mut p0 = [0.0; STATES];
             p0[0] = sp2;
             p0[1] = sp2;
             p0[2] = sh2;
@@ -280,7 +288,9 @@ impl SkidEstimator {
                 p0[GYRO_BIAS] = noise.gyro_bias_max.powi(2);
                 p0[ACCEL_BIAS] = noise.accel_bias_max.powi(2);
             }
-            self.covariance = StateMatrix::from_diagonal(&p0);
+            self.covariance =
+                core::array::from_fn(|i| core::array::from_fn(|j| if i == j { p0[i] } else { 0.0 }));
+            self.biases_coupled = false;
             self.state = Some(z0);
             return Ok(self.estimate(&z0, 0.0, [position_noise, heading_noise]));
         };
@@ -300,7 +310,7 @@ impl SkidEstimator {
         z[3] = z[3].clamp(-s.rho, s.rho);
         z[4] = z[4].clamp(-s.eta_rate_max, s.eta_rate_max);
         if with_position {
-            self.reliance = self.consistency.update(nis, z[3], self.covariance[(3, 3)], s.rho, s.period);
+            self.reliance = self.consistency.update(nis, z[3], self.covariance[3][3], s.rho, s.period);
             self.reacquire_if_lost(nis);
         }
         self.state = Some(z);
@@ -321,20 +331,35 @@ impl SkidEstimator {
         self.inconsistent_fixes = 0;
         for i in 3..6 {
             for j in 0..STATES {
-                self.covariance[(i, j)] = 0.0;
-                self.covariance[(j, i)] = 0.0;
+                self.covariance[i][j] = 0.0;
+                self.covariance[j][i] = 0.0;
             }
         }
-        self.covariance[(3, 3)] = s.rho.powi(2);
-        self.covariance[(4, 4)] = s.eta_rate_max.powi(2);
-        self.covariance[(5, 5)] = s.eta_rate_max.powi(2);
+        self.covariance[3][3] = s.rho.powi(2);
+        self.covariance[4][4] = s.eta_rate_max.powi(2);
+        self.covariance[5][5] = s.eta_rate_max.powi(2);
     }
 
     /// The Kalman correction for measurements of the states `rows` with `residual` and noise
     /// variances `variance`: `K = P H^T S^-1`, `z += K r`, `P = (I - K H) P (I - K H)^T +
-    /// K R K^T` (Joseph's form).
+    /// K R K^T` (Joseph's form), over the states in play ([`covariance`]).
     /// Returns the normalised innovation squared `r^T S^-1 r`.
     fn correct<const M: usize>(
+        &mut self,
+        z: &mut StateVector,
+        rows: [usize; M],
+        residual: [f64; M],
+        variance: [f64; M],
+    ) -> Result<f64, Error> {
+        if self.biases_coupled {
+            self.correct_states::<STATES, M>(z, rows, residual, variance)
+        } else {
+            self.correct_states::<UNCOUPLED, M>(z, rows, residual, variance)
+        }
+    }
+
+    /// [`Self::correct`] over the first `N` states.
+    fn correct_states<const N: usize, const M: usize>(
         &mut self,
         z: &mut StateVector,
         rows: [usize; M],
@@ -345,32 +370,31 @@ impl SkidEstimator {
         let (cholesky, nis) = self.innovation(&rows, &residual, &variance)?;
         // data far off the model: the pose re-acquires the measurement (its covariance, and its
         // correlation with the skid, scaled up), the skid keeps its own uncertainty
-        let (cholesky, nis) = if nis > FADING_NIS {
-            let scale = (nis / FADING_NIS).sqrt();
-            let d = StateVector::from_fn(|i, _| if i < 3 { scale } else { 1.0 });
-            self.covariance =
-                StateMatrix::from_diagonal(&d) * self.covariance * StateMatrix::from_diagonal(&d);
-            (self.innovation(&rows, &residual, &variance)?.0, nis)
+        let cholesky = if nis > FADING_NIS {
+            scale_pose(&mut self.covariance, (nis / FADING_NIS).sqrt());
+            self.innovation(&rows, &residual, &variance)?.0
         } else {
-            (cholesky, nis)
+            cholesky
         };
         let p = &self.covariance;
         // P H^T: the measured columns of P; K = P H^T S^-1 by a solve with S's factor, not its
         // inverse, which loses digits when a correction cancels most of P
-        let p_ht = SMatrix::<f64, STATES, M>::from_fn(|i, j| p[(i, rows[j])]);
+        let p_ht = SMatrix::<f64, N, M>::from_fn(|i, j| p[i][rows[j]]);
         let gain = cholesky.solve(&p_ht.transpose()).transpose();
-        *z += gain * residual;
-        // Joseph's form, (I - K H) P (I - K H)^T + K R K^T: symmetric and positive semidefinite
-        // whatever the rounding
-        let mut keep = StateMatrix::identity();
-        for (j, &row) in rows.iter().enumerate() {
-            for i in 0..STATES {
-                keep[(i, row)] -= gain[(i, j)];
-            }
+        let step = gain * residual;
+        for (i, value) in step.iter().enumerate() {
+            z[i] += value;
         }
-        let noise = SMatrix::<f64, M, M>::from_diagonal(&SVector::<f64, M>::from(variance));
-        let updated = keep * self.covariance * keep.transpose() + gain * noise * gain.transpose();
-        self.covariance = (updated + updated.transpose()) * 0.5;
+        // Joseph's form: symmetric and positive semidefinite whatever the rounding
+        let kh: [[f64; M]; N] = core::array::from_fn(|i| core::array::from_fn(|m| gain[(i, m)]));
+        joseph(&mut self.covariance, &Keep { columns: &rows, kh: &kh }, |i, j| {
+            // (K R K^T)[i][j] with R diagonal
+            let mut sum = kh[i][0] * variance[0] * kh[j][0];
+            for m in 1..M {
+                sum += kh[i][m] * variance[m] * kh[j][m];
+            }
+            sum
+        });
         Ok(nis)
     }
 
@@ -378,7 +402,7 @@ impl SkidEstimator {
     /// protocol 1.1): with the motion `u` of the period (odometry's `v`, the gyro's `w`) and the
     /// skid's mean rate over it, `eta_rate - eta_accel T / 2` at its end, the measurement
     /// `a_y = w v - eta_rate + eta_accel T / 2 + b_a` of the states `eta_rate`, `eta_accel` and
-    /// the bias `b_a`.
+    /// the bias `b_a`. An IMU sample has coupled the biases: all states are in play.
     fn correct_lateral_acceleration(
         &mut self,
         z: &mut StateVector,
@@ -386,27 +410,31 @@ impl SkidEstimator {
         u: &[f64; 2],
         noise: &ImuNoise,
     ) -> Result<(), Error> {
-        let half_period = 0.5 * self.settings.period;
-        let mut h = StateVector::zeros();
-        h[4] = -1.0;
-        h[5] = half_period;
-        h[ACCEL_BIAS] = 1.0;
-        let predicted = u[0] * u[1] + h.dot(z);
+        // H is zero but at these states, where it is h
+        const MEASURED: [usize; 3] = [4, 5, ACCEL_BIAS];
+        let h = [-1.0, 0.5 * self.settings.period, 1.0];
+        // h . v over the measured states, in the dense product's order
+        let dot = |v: [f64; 3]| h[0] * v[0] + h[1] * v[1] + h[2] * v[2];
+        let predicted = u[0] * u[1] + dot(MEASURED.map(|k| z[k]));
         let residual = sample.accel[1] - predicted;
-        let p_ht = self.covariance * h;
-        let innovation = h.dot(&p_ht) + noise.accel_noise.powi(2);
+        let p = &self.covariance;
+        let p_ht: [f64; STATES] = core::array::from_fn(|i| dot(MEASURED.map(|k| p[i][k])));
+        let variance = noise.accel_noise.powi(2);
+        let innovation = dot(MEASURED.map(|k| p_ht[k])) + variance;
         if innovation.is_nan() || innovation <= 0.0 {
             return Err(Error::Inconsistent {
                 name: "covariance",
                 reason: "the accelerometer's innovation variance is not positive".into(),
             });
         }
-        let gain = p_ht / innovation;
-        *z += gain * residual;
-        let keep = StateMatrix::identity() - gain * h.transpose();
-        let updated =
-            keep * self.covariance * keep.transpose() + gain * gain.transpose() * noise.accel_noise.powi(2);
-        self.covariance = (updated + updated.transpose()) * 0.5;
+        let gain = p_ht.map(|value| value / innovation);
+        for (i, g) in gain.iter().enumerate() {
+            z[i] += g * residual;
+        }
+        let kh: [[f64; 3]; STATES] = gain.map(|g| h.map(|hk| g * hk));
+        joseph(&mut self.covariance, &Keep { columns: &MEASURED, kh: &kh }, |i, j| {
+            gain[i] * gain[j] * variance
+        });
         Ok(())
     }
 
@@ -420,7 +448,7 @@ impl SkidEstimator {
     ) -> Result<(nalgebra::Cholesky<f64, nalgebra::Const<M>>, f64), Error> {
         let p = &self.covariance;
         let innovation_covariance = SMatrix::<f64, M, M>::from_fn(|i, j| {
-            p[(rows[i], rows[j])] + if i == j { variance[i] } else { 0.0 }
+            p[rows[i]][rows[j]] + if i == j { variance[i] } else { 0.0 }
         });
         let Some(cholesky) = innovation_covariance.cholesky() else {
             return Err(Error::Inconsistent {
@@ -433,9 +461,10 @@ impl SkidEstimator {
     }
 
     /// `z <- Phi(z, u)`, `P <- F P F^T + Q` with `F` the exact Jacobian of the Taylor map
-    /// ([`SkidAugmentedUnicycle::step_with_jacobian`]). Without a position fix the skid's
-    /// derivatives are zeroed, so the skid is held. `Q` is the skid's chain plus the pose's
-    /// unmodelled motion ([`Self::pose_process_noise`]).
+    /// ([`SkidAugmentedUnicycle::step_with_jacobian`]), over the states in play
+    /// ([`covariance`]). Without a position fix the skid's derivatives are zeroed, so the skid
+    /// is held. `Q` is the skid's chain plus the pose's unmodelled motion
+    /// ([`Self::pose_process_noise`]).
     fn predict(
         &mut self,
         z: &mut StateVector,
@@ -448,19 +477,19 @@ impl SkidEstimator {
         let state: [f64; 6] = core::array::from_fn(|i| z[i]);
         let (next, jacobian) =
             SkidAugmentedUnicycle.step_with_jacobian(&state, u, period, self.settings.order);
-        let mut f = StateMatrix::identity();
-        for (i, row) in jacobian.iter().enumerate() {
-            for (j, &value) in row.iter().enumerate() {
-                f[(i, j)] = value;
-            }
-        }
+        // the position's rows at theta, eta, eta_rate, eta_accel (and b_g, below)
+        let mut f = Transition {
+            position: [0, 1].map(|i| core::array::from_fn(|m| if m < 4 { jacobian[i][2 + m] } else { 0.0 })),
+            heading_by_gyro_bias: 0.0,
+            skid: core::array::from_fn(|r| core::array::from_fn(|c| jacobian[3 + r][3 + c])),
+        };
         if from_gyro {
             // the yaw rate is the gyro less its bias: d next / d b_g = -d next / d w, to first
             // order in w T for the position (its move turned by half the period's turn)
             let (dx, dy) = (next[0] - z[0], next[1] - z[1]);
-            f[(0, GYRO_BIAS)] = 0.5 * period * dy;
-            f[(1, GYRO_BIAS)] = -0.5 * period * dx;
-            f[(2, GYRO_BIAS)] = -period;
+            f.position[0][4] = 0.5 * period * dy;
+            f.position[1][4] = -0.5 * period * dx;
+            f.heading_by_gyro_bias = -period;
         }
         let mut predicted = *z;
         for (i, value) in next.iter().enumerate() {
@@ -470,26 +499,30 @@ impl SkidEstimator {
             predicted[3] = z[3];
             predicted[4] = 0.0;
             predicted[5] = 0.0;
-            for j in 0..6 {
-                f[(3, j)] = if j == 3 { 1.0 } else { 0.0 };
-                f[(4, j)] = 0.0;
-                f[(5, j)] = 0.0;
-            }
+            f.skid = [[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3]];
         }
-        let mut process_noise = self.skid_process_noise + self.pose_process_noise(z[2], measurement_variance);
+        let mut process_noise = ProcessNoise {
+            pose: self.pose_process_noise(z[2], measurement_variance),
+            ..self.constant_process_noise
+        };
         if let (true, Some(imu)) = (from_gyro, self.settings.imu) {
             // the gyro's window mean turns its noise into heading over the period
-            process_noise[(2, 2)] += (imu.gyro_noise * period).powi(2);
+            process_noise.pose[2][2] += (imu.gyro_noise * period).powi(2);
         }
         *z = predicted;
-        self.covariance = f * self.covariance * f.transpose() + process_noise;
+        self.biases_coupled |= from_gyro;
+        if self.biases_coupled {
+            propagate::<STATES>(&mut self.covariance, &f, &process_noise);
+        } else {
+            propagate::<UNCOUPLED>(&mut self.covariance, &f, &process_noise);
+        }
     }
 
-    /// The pose's process noise over one period: across the track the floor
+    /// The pose's process noise over one period (its block of `Q`): across the track the floor
     /// `position_process_noise^2 T`; along it and in the heading the floor or, when more, the
     /// odometry's learned departure from the motion beyond what the measurement noise explains,
     /// rotated to the world by the heading `theta`.
-    fn pose_process_noise(&self, theta: f64, measurement_variance: [f64; 2]) -> StateMatrix {
+    fn pose_process_noise(&self, theta: f64, measurement_variance: [f64; 2]) -> [[f64; 3]; 3] {
         let s = &self.settings;
         let floor_position = s.position_process_noise.powi(2) * s.period;
         let floor_heading = s.heading_process_noise.powi(2) * s.period;
@@ -497,13 +530,12 @@ impl SkidEstimator {
         let along = floor_position.max(learned[0] - 2.0 * measurement_variance[0]);
         let heading = floor_heading.max(learned[1] - 2.0 * measurement_variance[1]);
         let (sin, cos) = libm::sincos(theta);
-        let mut q = StateMatrix::zeros();
-        q[(0, 0)] = along * cos * cos + floor_position * sin * sin;
-        q[(1, 1)] = along * sin * sin + floor_position * cos * cos;
-        q[(0, 1)] = (along - floor_position) * sin * cos;
-        q[(1, 0)] = q[(0, 1)];
-        q[(2, 2)] = heading;
-        q
+        let across_along = (along - floor_position) * sin * cos;
+        [
+            [along * cos * cos + floor_position * sin * sin, across_along, 0.0],
+            [across_along, along * sin * sin + floor_position * cos * cos, 0.0],
+            [0.0, 0.0, heading],
+        ]
     }
 
     fn estimate(&self, z: &StateVector, nis: f64, measurement_noise: [f64; 2]) -> SkidEstimate {
@@ -511,7 +543,7 @@ impl SkidEstimator {
             pose: [z[0], z[1], z[2]],
             eta: z[3],
             eta_rate: z[4],
-            eta_std: self.covariance[(3, 3)].max(0.0).sqrt(),
+            eta_std: self.covariance[3][3].max(0.0).sqrt(),
             nis,
             reliance: self.reliance,
             measurement_noise,
