@@ -6,8 +6,9 @@
 //! ([`RunMetrics`]).
 //!
 //! It is the same loop as the Python simulator's (`mactrack.sim.run_closed_loop` on
-//! `mactrack.plant.Plant`), step for step and in the same floating-point order, so the two agree
-//! to rounding; the Python loop stays for plants written in Python.
+//! `mactrack.plant.Plant`), step for step and in the same floating-point order but for the skid
+//! profile's sines at the RK4 stages ([`StageSkid`], an ulp of their argument apart), so the two
+//! agree to rounding; the Python loop stays for plants written in Python.
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -136,6 +137,54 @@ impl SkidProfile {
             total += term.eta(t);
         }
         total
+    }
+}
+
+/// `eta` at the times `start + offsets[j]` of every period (the RK4 stages of
+/// [`unicycle_rk4_period`]): a sine term by angle addition, `sin(omega start + phase + omega
+/// offset)` from one `sin_cos` a period and the offsets' turns, computed once; the other terms
+/// as [`SkidTerm::eta`] gives them. The profile's value to rounding (an ulp of the argument).
+#[derive(Clone, Debug)]
+pub struct StageSkid {
+    offsets: Vec<f64>,
+    /// Per term, `(sin, cos)` of `omega offsets[j]` for a sine, nothing for the others.
+    turns: Vec<Vec<(f64, f64)>>,
+}
+
+impl StageSkid {
+    /// The samples of `profile` at the `offsets` [s] into each period.
+    pub fn new(profile: &SkidProfile, offsets: Vec<f64>) -> Self {
+        let turns = profile
+            .terms
+            .iter()
+            .map(|term| match term {
+                SkidTerm::Sine { omega, .. } => {
+                    offsets.iter().map(|offset| (omega * offset).sin_cos()).collect()
+                }
+                _ => Vec::new(),
+            })
+            .collect();
+        Self { offsets, turns }
+    }
+
+    /// `share * eta(start + offsets[j])` into `samples[j]`, the terms summed in order.
+    pub fn fill(&self, profile: &SkidProfile, start: f64, share: f64, samples: &mut [f64]) {
+        samples.fill(0.0);
+        for (term, turns) in profile.terms.iter().zip(&self.turns) {
+            if let SkidTerm::Sine { amplitude, omega, phase } = term {
+                let (s, c) = (omega * start + phase).sin_cos();
+                for (sample, (sin_turn, cos_turn)) in samples.iter_mut().zip(turns) {
+                    *sample += amplitude * (s * cos_turn + c * sin_turn);
+                }
+            } else {
+                for (sample, offset) in samples.iter_mut().zip(&self.offsets) {
+                    *sample += term.eta(start + offset);
+                }
+            }
+        }
+        for sample in samples.iter_mut() {
+            *sample *= share;
+        }
     }
 }
 
@@ -440,7 +489,10 @@ pub fn run_closed_loop(
     let mut odometry: Option<[f64; 2]> = None;
     let mut line: VecDeque<[f64; 2]> = std::iter::repeat_n([0.0; 2], spec.plant.delay_steps).collect();
     let mut eta_samples = vec![0.0; 2 * substeps + 1];
-    let stage: Vec<f64> = (0..=2 * substeps).map(|j| j as f64 * period / (2 * substeps) as f64).collect();
+    let stage_skid = StageSkid::new(
+        &spec.skid,
+        (0..=2 * substeps).map(|j| j as f64 * period / (2 * substeps) as f64).collect(),
+    );
 
     let mut series = record.then(|| RunSeries {
         state: Vec::with_capacity(steps + 1),
@@ -487,10 +539,7 @@ pub fn run_closed_loop(
         let half = 0.5 * settings.axle_length;
         let rim = (applied[0] - half * applied[1]).abs().max((applied[0] + half * applied[1]).abs());
         let share = skid_share(rim, spec.plant.full_speed);
-        let start = k as f64 * period;
-        for (sample, offset) in eta_samples.iter_mut().zip(&stage) {
-            *sample = share * spec.skid.eta(start + offset);
-        }
+        stage_skid.fill(&spec.skid, k as f64 * period, share, &mut eta_samples);
         if let Some(record) = series.as_mut() {
             record.state.push(state);
             record.measured.push(measured);
@@ -762,6 +811,31 @@ mod tests {
                 assert!((generic[i] - rotated[i]).abs() < 1e-14, "{k}: {generic:?} {rotated:?}");
             }
             x = generic;
+        }
+    }
+
+    #[test]
+    fn the_stage_samples_are_the_profile_at_the_stage_times() {
+        let profile = SkidProfile {
+            terms: vec![
+                SkidTerm::Constant(0.03),
+                SkidTerm::Sine { amplitude: 0.05, omega: 0.5, phase: 0.4 },
+                SkidTerm::Steps { times: vec![3.03], values: vec![0.0, 0.02] },
+                SkidTerm::Sine { amplitude: 0.02, omega: 3.0, phase: -1.0 },
+            ],
+        };
+        let (period, n) = (0.1, 20);
+        let offsets: Vec<f64> = (0..=2 * n).map(|j| j as f64 * period / (2 * n) as f64).collect();
+        let stage_skid = StageSkid::new(&profile, offsets.clone());
+        let mut samples = vec![0.0; 2 * n + 1];
+        for k in 0..2000 {
+            let start = k as f64 * period;
+            stage_skid.fill(&profile, start, 0.7, &mut samples);
+            for (sample, offset) in samples.iter().zip(&offsets) {
+                let direct = 0.7 * profile.eta(start + offset);
+                // the sines' arguments reach 600 rad, whose ulp is 1e-13
+                assert!((sample - direct).abs() < 1e-14, "{k}: {sample} {direct}");
+            }
         }
     }
 

@@ -387,11 +387,12 @@ impl SkidEstimator {
         }
         // Joseph's form: symmetric and positive semidefinite whatever the rounding
         let kh: [[f64; M]; N] = core::array::from_fn(|i| core::array::from_fn(|m| gain[(i, m)]));
+        // (K R K^T)[i][j] = sum_m (K R)[i][m] K[j][m], R diagonal
+        let kr: [[f64; M]; N] = core::array::from_fn(|i| core::array::from_fn(|m| kh[i][m] * variance[m]));
         joseph(&mut self.covariance, &Keep { columns: &rows, kh: &kh }, |i, j| {
-            // (K R K^T)[i][j] with R diagonal
-            let mut sum = kh[i][0] * variance[0] * kh[j][0];
+            let mut sum = kr[i][0] * kh[j][0];
             for m in 1..M {
-                sum += kh[i][m] * variance[m] * kh[j][m];
+                sum += kr[i][m] * kh[j][m];
             }
             sum
         });
@@ -475,8 +476,9 @@ impl SkidEstimator {
     ) {
         let period = self.settings.period;
         let state: [f64; 6] = core::array::from_fn(|i| z[i]);
+        let heading = libm::sincos(z[2]);
         let (next, jacobian) =
-            SkidAugmentedUnicycle.step_with_jacobian(&state, u, period, self.settings.order);
+            SkidAugmentedUnicycle.step_with_jacobian_at(&state, heading, u, period, self.settings.order);
         // the position's rows at theta, eta, eta_rate, eta_accel (and b_g, below)
         let mut f = Transition {
             position: [0, 1].map(|i| core::array::from_fn(|m| if m < 4 { jacobian[i][2 + m] } else { 0.0 })),
@@ -502,7 +504,7 @@ impl SkidEstimator {
             f.skid = [[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3]];
         }
         let mut process_noise = ProcessNoise {
-            pose: self.pose_process_noise(z[2], measurement_variance),
+            pose: self.pose_process_noise(heading, measurement_variance),
             ..self.constant_process_noise
         };
         if let (true, Some(imu)) = (from_gyro, self.settings.imu) {
@@ -521,15 +523,14 @@ impl SkidEstimator {
     /// The pose's process noise over one period (its block of `Q`): across the track the floor
     /// `position_process_noise^2 T`; along it and in the heading the floor or, when more, the
     /// odometry's learned departure from the motion beyond what the measurement noise explains,
-    /// rotated to the world by the heading `theta`.
-    fn pose_process_noise(&self, theta: f64, measurement_variance: [f64; 2]) -> [[f64; 3]; 3] {
+    /// rotated to the world by the heading, given as its `(sin, cos)`.
+    fn pose_process_noise(&self, (sin, cos): (f64, f64), measurement_variance: [f64; 2]) -> [[f64; 3]; 3] {
         let s = &self.settings;
         let floor_position = s.position_process_noise.powi(2) * s.period;
         let floor_heading = s.heading_process_noise.powi(2) * s.period;
         let learned = self.noise_floor.mean_squares();
         let along = floor_position.max(learned[0] - 2.0 * measurement_variance[0]);
         let heading = floor_heading.max(learned[1] - 2.0 * measurement_variance[1]);
-        let (sin, cos) = libm::sincos(theta);
         let across_along = (along - floor_position) * sin * cos;
         [
             [along * cos * cos + floor_position * sin * sin, across_along, 0.0],

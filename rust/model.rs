@@ -286,6 +286,19 @@ impl SkidAugmentedUnicycle {
         period: f64,
         order: usize,
     ) -> ([f64; 6], [[f64; 6]; 6]) {
+        self.step_with_jacobian_at(z, libm::sincos(z[2]), u, period, order)
+    }
+
+    /// [`Self::step_with_jacobian`] with the heading's `(sin, cos)` given (`e` above), for a
+    /// caller that has them.
+    pub fn step_with_jacobian_at(
+        &self,
+        z: &[f64; 6],
+        (s, c): (f64, f64),
+        u: &[f64; 2],
+        period: f64,
+        order: usize,
+    ) -> ([f64; 6], [[f64; 6]; 6]) {
         let (v, w) = (u[0], u[1]);
         let (eta, rate, accel) = (z[3], z[4], z[5]);
         // D_j as complex numbers (re, im)
@@ -309,7 +322,6 @@ impl SkidAugmentedUnicycle {
                 }
             }
         }
-        let (s, c) = libm::sincos(z[2]);
         let times_e = |(re, im): (f64, f64)| (re * c - im * s, re * s + im * c);
         let times_minus_i = |(re, im): (f64, f64)| (im, -re);
         // a0 D0 + a1 D1 + a2 D2 with a0 = v - i eta, a1 = -i rate, a2 = -i accel / 2
