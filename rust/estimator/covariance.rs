@@ -6,12 +6,15 @@
 //! `I - K H` is the identity but for the measured columns. Each product below sums only the
 //! terms that are not exact zeros, in the order of the dense product (ascending inner index,
 //! as nalgebra's `gemm` adds them): the results are those of the dense `8 x 8` algebra to the
-//! last bit, at a fraction of its work.
+//! last bit, at a fraction of its work. A product `A B` is taken a row at a time, row `i` the
+//! sum of the rows of `B` weighted by row `i` of `A`, and `B A^T` as the transpose of `A B^T`.
 //!
 //! `N` is the number of states in play. While the IMU's biases are uncoupled from the rest (no
 //! IMU configured, or none of its samples fused yet) their rows and columns of `P` are zero but
 //! for the diagonal, which only gains the biases' random walk: the first `N = 6` states carry
 //! the filter. After the first sample, `N = 8`.
+
+use core::ops::{Add, Mul};
 
 use super::{ACCEL_BIAS, GYRO_BIAS, STATES};
 
@@ -20,6 +23,38 @@ pub type Covariance = [[f64; STATES]; STATES];
 
 /// The first skid state (`eta`; then `eta_rate`, `eta_accel`).
 const SKID: usize = 3;
+
+/// A row of a matrix over the `N` states in play, with its entries' arithmetic, entry by entry.
+#[derive(Clone, Copy, Debug)]
+struct Row<const N: usize>([f64; N]);
+
+impl<const N: usize> Add for Row<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, rhs: Self) -> Self {
+        Self(core::array::from_fn(|j| self.0[j] + rhs.0[j]))
+    }
+}
+
+impl<const N: usize> Mul<Row<N>> for f64 {
+    type Output = Row<N>;
+    #[inline(always)]
+    fn mul(self, rhs: Row<N>) -> Row<N> {
+        Row(rhs.0.map(|entry| self * entry))
+    }
+}
+
+/// Row `k` of `p` over the first `N` states.
+#[inline(always)]
+fn row<const N: usize>(p: &Covariance, k: usize) -> Row<N> {
+    Row(core::array::from_fn(|j| p[k][j]))
+}
+
+/// The transpose of the rows `a`.
+#[inline(always)]
+fn transpose<const N: usize>(a: &[Row<N>; N]) -> [Row<N>; N] {
+    core::array::from_fn(|k| Row(core::array::from_fn(|i| a[i].0[k])))
+}
 
 /// `F = d Phi / d z` of the predict step by its parts that are not the identity's.
 #[derive(Clone, Copy, Debug)]
@@ -35,28 +70,28 @@ pub struct Transition {
 }
 
 impl Transition {
-    /// `F v` over the first `N` states, `v(k)` the vector's `k`-th entry.
+    /// The rows of `F X` over the first `N` states, `x(k)` row `k` of `X`.
     #[inline(always)]
-    fn times<const N: usize>(&self, v: impl Fn(usize) -> f64) -> [f64; N] {
-        let mut out = [0.0; N];
+    fn times<const N: usize>(&self, x: impl Fn(usize) -> Row<N>) -> [Row<N>; N] {
+        let mut out = [Row([0.0; N]); N];
         // the position's columns 2 .. N, the gyro's bias the last of them when in play
         let columns = N.min(GYRO_BIAS + 1) - 2;
         for (i, row) in self.position.iter().enumerate() {
-            let mut sum = v(i);
+            let mut sum = x(i);
             for (m, &f) in row.iter().enumerate().take(columns) {
-                sum += f * v(2 + m);
+                sum = sum + f * x(2 + m);
             }
             out[i] = sum;
         }
-        out[2] = v(2);
+        out[2] = x(2);
         if N > GYRO_BIAS {
-            out[2] += self.heading_by_gyro_bias * v(GYRO_BIAS);
+            out[2] = out[2] + self.heading_by_gyro_bias * x(GYRO_BIAS);
         }
         for (r, row) in self.skid.iter().enumerate() {
-            out[SKID + r] = row[0] * v(SKID) + row[1] * v(SKID + 1) + row[2] * v(SKID + 2);
+            out[SKID + r] = row[0] * x(SKID) + row[1] * x(SKID + 1) + row[2] * x(SKID + 2);
         }
         for (k, entry) in out.iter_mut().enumerate().skip(SKID + 3) {
-            *entry = v(k);
+            *entry = x(k);
         }
         out
     }
@@ -77,17 +112,13 @@ pub struct ProcessNoise {
 /// `P <- F P F^T + Q` over the first `N` states (the biases' diagonal gains its walk in any
 /// case), as the dense `(F P) F^T + Q` rounds it.
 pub fn propagate<const N: usize>(p: &mut Covariance, f: &Transition, q: &ProcessNoise) {
-    // F P, column by column
-    let mut fp = [[0.0; N]; N];
-    for j in 0..N {
-        let column = f.times::<N>(|k| p[k][j]);
-        for (row, value) in fp.iter_mut().zip(column) {
-            row[j] = value;
+    let fp_t = transpose(&f.times::<N>(|k| row(p, k)));
+    // F (F P)^T = ((F P) F^T)^T
+    let fpf_t = f.times::<N>(|k| fp_t[k]);
+    for (i, p_row) in p.iter_mut().enumerate().take(N) {
+        for (j, entry) in p_row.iter_mut().enumerate().take(N) {
+            *entry = fpf_t[j].0[i];
         }
-    }
-    // (F P) F^T, row by row: row i is F applied to row i of F P
-    for (i, fp_row) in fp.iter().enumerate() {
-        p[i][..N].copy_from_slice(&f.times::<N>(|k| fp_row[k]));
     }
     for i in 0..3 {
         for j in 0..3 {
@@ -110,28 +141,31 @@ pub struct Keep<'a, const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> Keep<'_, N, M> {
-    /// `sum_k keep[i][k] v(k)` over the `k` where `keep[i][k]` is not an exact zero, ascending.
+    /// The rows of `(I - K H) X`, `x(k)` row `k` of `X`: row `i` sums the rows `k` where
+    /// `keep[i][k]` is not an exact zero, ascending.
     #[inline(always)]
-    fn row_times(&self, i: usize, v: impl Fn(usize) -> f64) -> f64 {
-        let mut sum = 0.0;
-        let mut own = false;
-        for (m, &k) in self.columns.iter().enumerate() {
-            if !own && i < k {
-                sum += v(i);
-                own = true;
+    fn times(&self, x: impl Fn(usize) -> Row<N>) -> [Row<N>; N] {
+        core::array::from_fn(|i| {
+            let mut sum = Row([0.0; N]);
+            let mut own = false;
+            for (m, &k) in self.columns.iter().enumerate() {
+                if !own && i < k {
+                    sum = sum + x(i);
+                    own = true;
+                }
+                let identity = if k == i {
+                    own = true;
+                    1.0
+                } else {
+                    0.0
+                };
+                sum = sum + (identity - self.kh[i][m]) * x(k);
             }
-            let identity = if k == i {
-                own = true;
-                1.0
-            } else {
-                0.0
-            };
-            sum += (identity - self.kh[i][m]) * v(k);
-        }
-        if !own {
-            sum += v(i);
-        }
-        sum
+            if !own {
+                sum = sum + x(i);
+            }
+            sum
+        })
     }
 }
 
@@ -142,19 +176,11 @@ pub fn joseph<const N: usize, const M: usize>(
     keep: &Keep<'_, N, M>,
     noise: impl Fn(usize, usize) -> f64,
 ) {
-    // (I - K H) P, column by column
-    let mut kp = [[0.0; N]; N];
-    for j in 0..N {
-        for (i, row) in kp.iter_mut().enumerate() {
-            row[j] = keep.row_times(i, |k| p[k][j]);
-        }
-    }
-    let mut updated = [[0.0; N]; N];
-    for (i, row) in updated.iter_mut().enumerate() {
-        for (j, entry) in row.iter_mut().enumerate() {
-            *entry = keep.row_times(j, |k| kp[i][k]) + noise(i, j);
-        }
-    }
+    let kp_t = transpose(&keep.times(|k| row(p, k)));
+    // (I - K H) ((I - K H) P)^T = ((I - K H) P (I - K H)^T)^T
+    let kpk_t = keep.times(|k| kp_t[k]);
+    let updated: [[f64; N]; N] =
+        core::array::from_fn(|i| core::array::from_fn(|j| kpk_t[j].0[i] + noise(i, j)));
     for i in 0..N {
         for j in 0..N {
             p[i][j] = (updated[i][j] + updated[j][i]) * 0.5;
