@@ -202,3 +202,191 @@ pub fn scale_pose(p: &mut Covariance, scale: f64) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::SMatrix;
+
+    use super::*;
+    use crate::estimator::UNCOUPLED;
+
+    type Dense = SMatrix<f64, STATES, STATES>;
+
+    /// Uniform numbers in [-1, 1) from a linear congruential generator.
+    struct Draws(u64);
+    impl Draws {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    /// A covariance `A A^T + I / 10`; with the biases uncoupled, their rows and columns zero
+    /// but for the diagonal.
+    fn covariance(draws: &mut Draws, coupled: bool) -> Covariance {
+        let a = Dense::from_fn(|_, _| draws.next());
+        let mut p = a * a.transpose() + Dense::identity() * 0.1;
+        if !coupled {
+            for i in 0..STATES {
+                for j in UNCOUPLED..STATES {
+                    if i != j {
+                        p[(i, j)] = 0.0;
+                        p[(j, i)] = 0.0;
+                    }
+                }
+            }
+        }
+        core::array::from_fn(|i| core::array::from_fn(|j| p[(i, j)]))
+    }
+
+    fn dense(p: &Covariance) -> Dense {
+        Dense::from_fn(|i, j| p[i][j])
+    }
+
+    fn assert_bitwise(structured: &Covariance, dense: &Dense) {
+        for i in 0..STATES {
+            for j in 0..STATES {
+                // equal as numbers (an exact zero may differ in its sign)
+                assert!(
+                    structured[i][j] == dense[(i, j)],
+                    "({i}, {j}): {} vs {}",
+                    structured[i][j],
+                    dense[(i, j)]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn propagate_is_the_dense_product_to_the_last_bit() {
+        let mut draws = Draws(5);
+        for coupled in [false, true] {
+            for _ in 0..50 {
+                let mut p = covariance(&mut draws, coupled);
+                let f = Transition {
+                    position: core::array::from_fn(|_| {
+                        core::array::from_fn(|m| if m < 4 || coupled { draws.next() } else { 0.0 })
+                    }),
+                    heading_by_gyro_bias: if coupled { draws.next() } else { 0.0 },
+                    skid: [[1.0, draws.next(), draws.next()], [0.0, 1.0, draws.next()], [0.0, 0.0, 1.0]],
+                };
+                let q = ProcessNoise {
+                    pose: core::array::from_fn(|_| core::array::from_fn(|_| draws.next())),
+                    skid: core::array::from_fn(|_| core::array::from_fn(|_| draws.next())),
+                    biases: [draws.next(), draws.next()],
+                };
+                let mut f_dense = Dense::identity();
+                let mut q_dense = Dense::zeros();
+                for r in 0..2 {
+                    for m in 0..5 {
+                        f_dense[(r, 2 + m)] = f.position[r][m];
+                    }
+                }
+                f_dense[(2, GYRO_BIAS)] = f.heading_by_gyro_bias;
+                for r in 0..3 {
+                    for c in 0..3 {
+                        f_dense[(SKID + r, SKID + c)] = f.skid[r][c];
+                        q_dense[(r, c)] = q.pose[r][c];
+                        q_dense[(SKID + r, SKID + c)] = q.skid[r][c];
+                    }
+                }
+                q_dense[(GYRO_BIAS, GYRO_BIAS)] = q.biases[0];
+                q_dense[(ACCEL_BIAS, ACCEL_BIAS)] = q.biases[1];
+                let expected = f_dense * dense(&p) * f_dense.transpose() + q_dense;
+                if coupled {
+                    propagate::<STATES>(&mut p, &f, &q);
+                } else {
+                    propagate::<UNCOUPLED>(&mut p, &f, &q);
+                }
+                assert_bitwise(&p, &expected);
+            }
+        }
+    }
+
+    /// The dense Joseph form of the estimator before this module, `keep P keep^T + noise`,
+    /// symmetrised.
+    fn dense_joseph(p: &Covariance, keep: &Dense, noise: &Dense) -> Dense {
+        let updated = keep * dense(p) * keep.transpose() + noise;
+        (updated + updated.transpose()) * 0.5
+    }
+
+    #[test]
+    fn joseph_is_the_dense_form_to_the_last_bit() {
+        let mut draws = Draws(11);
+        for coupled in [false, true] {
+            for _ in 0..50 {
+                // the pose's fix (rows 0, 1, 2) and the heading alone (row 2)
+                let p = covariance(&mut draws, coupled);
+                let gain = Dense::from_fn(|i, _| if coupled || i < UNCOUPLED { draws.next() } else { 0.0 });
+                let variance = [draws.next().abs(), draws.next().abs(), draws.next().abs()];
+                for rows in [&[0, 1, 2][..], &[2][..]] {
+                    let mut keep = Dense::identity();
+                    let mut noise = Dense::zeros();
+                    for (m, &row) in rows.iter().enumerate() {
+                        for i in 0..STATES {
+                            keep[(i, row)] -= gain[(i, m)];
+                            for j in 0..STATES {
+                                noise[(i, j)] += gain[(i, m)] * variance[m] * gain[(j, m)];
+                            }
+                        }
+                    }
+                    let expected = dense_joseph(&p, &keep, &noise);
+                    let mut structured = p;
+                    let noise_of = |i: usize, j: usize| noise[(i, j)];
+                    match (rows.len(), coupled) {
+                        (3, true) => {
+                            let kh: [[f64; 3]; STATES] =
+                                core::array::from_fn(|i| core::array::from_fn(|m| gain[(i, m)]));
+                            joseph(&mut structured, &Keep { columns: &[0, 1, 2], kh: &kh }, noise_of);
+                        }
+                        (3, false) => {
+                            let kh: [[f64; 3]; UNCOUPLED] =
+                                core::array::from_fn(|i| core::array::from_fn(|m| gain[(i, m)]));
+                            joseph(&mut structured, &Keep { columns: &[0, 1, 2], kh: &kh }, noise_of);
+                        }
+                        (_, true) => {
+                            let kh: [[f64; 1]; STATES] = core::array::from_fn(|i| [gain[(i, 0)]]);
+                            joseph(&mut structured, &Keep { columns: &[2], kh: &kh }, noise_of);
+                        }
+                        (_, false) => {
+                            let kh: [[f64; 1]; UNCOUPLED] = core::array::from_fn(|i| [gain[(i, 0)]]);
+                            joseph(&mut structured, &Keep { columns: &[2], kh: &kh }, noise_of);
+                        }
+                    }
+                    assert_bitwise(&structured, &expected);
+                }
+                // the accelerometer: H at eta_rate, eta_accel and the accelerometer's bias
+                if coupled {
+                    let h = [-1.0, 0.05, 1.0];
+                    let columns = [4, 5, ACCEL_BIAS];
+                    let g: [f64; STATES] = core::array::from_fn(|_| draws.next());
+                    let mut h_dense = SMatrix::<f64, STATES, 1>::zeros();
+                    for (m, &k) in columns.iter().enumerate() {
+                        h_dense[k] = h[m];
+                    }
+                    let g_dense = SMatrix::<f64, STATES, 1>::from(g);
+                    let keep = Dense::identity() - g_dense * h_dense.transpose();
+                    let noise = g_dense * g_dense.transpose() * variance[0];
+                    let expected = dense_joseph(&p, &keep, &noise);
+                    let kh: [[f64; 3]; STATES] = g.map(|gi| h.map(|hk| gi * hk));
+                    let mut structured = p;
+                    joseph(&mut structured, &Keep { columns: &columns, kh: &kh }, |i, j| {
+                        g[i] * g[j] * variance[0]
+                    });
+                    assert_bitwise(&structured, &expected);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn scaling_the_pose_is_the_dense_product_to_the_last_bit() {
+        let mut draws = Draws(3);
+        let mut p = covariance(&mut draws, true);
+        let d =
+            Dense::from_diagonal(&SMatrix::<f64, STATES, 1>::from_fn(|i, _| if i < 3 { 1.7 } else { 1.0 }));
+        let expected = d * dense(&p) * d;
+        scale_pose(&mut p, 1.7);
+        assert_bitwise(&p, &expected);
+    }
+}
