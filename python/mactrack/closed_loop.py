@@ -11,7 +11,8 @@ series (what :func:`mactrack.simulate` does for the MAC controller on the built-
 The Rust loop is the Python loop of :func:`mactrack.sim.run_closed_loop` on
 :class:`~mactrack.plant.Plant` step for step, in the same floating-point order and with the same
 sensor noise (:func:`mactrack.sim.sensor_noise`), so the two agree to rounding
-(tests/test_closed_loop.py holds them to 1e-12; they agree bit for bit today). The Python loop
+(tests/test_closed_loop.py holds them to 1e-12; the Rust loop takes the skid's sines at the RK4
+stages by angle addition, an ulp of their argument from NumPy's). The Python loop
 stays for robots written in Python (:class:`~mactrack.sim.SimulatedRobot`) and for the peers'
 controllers.
 """
