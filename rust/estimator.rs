@@ -23,8 +23,11 @@
 //! with an IMU the yaw rate comes from the gyro, the speed still from the scaled odometry.
 //! The position fixes make `s` observable along the track, the skid across it.
 
+mod covariance;
+
 use nalgebra::{SMatrix, SVector};
 
+use self::covariance::{joseph, propagate, scale_pose_and_scale, Covariance, Keep, ProcessNoise, Transition};
 use crate::consistency::{Consistency, Reliance};
 use crate::error::{check_finite, Error};
 use crate::model::SkidAugmentedUnicycle;
@@ -48,17 +51,20 @@ pub const MIN_POSITION_NOISE: f64 = 1e-6;
 /// The least heading noise the filter assumes [rad].
 pub const MIN_HEADING_NOISE: f64 = 1e-6;
 
-/// Number of filter states: the pose, the skid and its two derivatives, the biases of an
-/// IMU's gyro and lateral accelerometer (frozen at zero, with no uncertainty, without an IMU),
-/// and the scale error of the odometry's speed.
+/// Number of filter states: the pose, the skid and its two derivatives, the scale error of
+/// the odometry's speed, and the biases of an IMU's gyro and lateral accelerometer (frozen at
+/// zero, with no uncertainty, without an IMU).
 const STATES: usize = 9;
-/// The state of the gyro's bias [rad/s].
-const GYRO_BIAS: usize = 6;
-/// The state of the lateral accelerometer's bias [m/s^2].
-const ACCEL_BIAS: usize = 7;
 /// The state of the odometry's scale error: the robot moves `(1 + s) v` for an odometry `v`
 /// (soft tyres roll on a smaller radius; a wheel that creeps).
-const ODOMETRY_SCALE: usize = 8;
+const ODOMETRY_SCALE: usize = 6;
+/// The state of the gyro's bias [rad/s].
+const GYRO_BIAS: usize = 7;
+/// The state of the lateral accelerometer's bias [m/s^2].
+const ACCEL_BIAS: usize = 8;
+/// The states that carry the filter while the IMU's biases are uncoupled ([`covariance`]):
+/// the pose, the skid's chain and the odometry's scale error.
+const UNCOUPLED: usize = 7;
 /// The largest scale error of the odometry the filter allows (a wheel spinning beyond it is
 /// not a scale error: the consistency monitor sees it).
 pub const ODOMETRY_SCALE_MAX: f64 = 0.2;
@@ -67,7 +73,6 @@ pub const ODOMETRY_SCALE_PRIOR: f64 = 0.04;
 /// How fast the odometry's scale error may drift [1 / sqrt(s)].
 pub const ODOMETRY_SCALE_WALK: f64 = 0.01;
 type StateVector = SVector<f64, STATES>;
-type StateMatrix = SMatrix<f64, STATES, STATES>;
 
 /// The means over the last period of an IMU at H (DU ROBO protocol 1.1, docs/protocol.md):
 /// the yaw rate and the body-frame acceleration of H, gravity removed.
@@ -157,12 +162,16 @@ pub struct SkidEstimate {
 #[derive(Clone, Debug)]
 pub struct SkidEstimator {
     settings: EstimatorSettings,
-    /// The process noise of the skid's chain, the same every period.
-    skid_process_noise: StateMatrix,
+    /// The process noise of the skid's chain and of the biases, the same every period (its
+    /// pose block is zero).
+    constant_process_noise: ProcessNoise,
     noise_floor: NoiseFloor,
     consistency: Consistency,
     state: Option<StateVector>,
-    covariance: StateMatrix,
+    covariance: Covariance,
+    /// Whether an IMU sample has coupled the biases to the rest since the filter started: until
+    /// then only the first [`UNCOUPLED`] states are in play.
+    biases_coupled: bool,
     /// The noise learned at the last sample.
     learned: LearnedNoise,
     reliance: Reliance,
@@ -174,7 +183,7 @@ impl SkidEstimator {
     /// A filter with settings from validated [`crate::settings::ControllerSettings`].
     pub fn new(settings: EstimatorSettings) -> Self {
         let t = settings.period;
-        let mut q = StateMatrix::zeros();
+        let mut q = ProcessNoise::default();
         // the chain eta <- eta_rate <- eta_accel <- white jerk, discretised exactly
         let qj = settings.eta_jerk_noise.powi(2);
         let jerk = [
@@ -184,19 +193,18 @@ impl SkidEstimator {
         ];
         for (i, row) in jerk.iter().enumerate() {
             for (j, &value) in row.iter().enumerate() {
-                q[(3 + i, 3 + j)] = qj * value;
+                q.skid[i][j] = qj * value;
             }
         }
         // white noise on eta_rate (through eta) and on eta itself
         let qr = settings.eta_rate_noise.powi(2);
-        q[(3, 3)] += qr * t.powi(3) / 3.0 + settings.eta_noise.powi(2) * t;
-        q[(3, 4)] += qr * t * t / 2.0;
-        q[(4, 3)] += qr * t * t / 2.0;
-        q[(4, 4)] += qr * t;
-        q[(ODOMETRY_SCALE, ODOMETRY_SCALE)] = ODOMETRY_SCALE_WALK.powi(2) * t;
+        q.skid[0][0] += qr * t.powi(3) / 3.0 + settings.eta_noise.powi(2) * t;
+        q.skid[0][1] += qr * t * t / 2.0;
+        q.skid[1][0] += qr * t * t / 2.0;
+        q.skid[1][1] += qr * t;
+        q.scale = ODOMETRY_SCALE_WALK.powi(2) * t;
         if let Some(imu) = settings.imu {
-            q[(GYRO_BIAS, GYRO_BIAS)] = imu.gyro_bias_walk.powi(2) * t;
-            q[(ACCEL_BIAS, ACCEL_BIAS)] = imu.accel_bias_walk.powi(2) * t;
+            q.biases = [imu.gyro_bias_walk.powi(2) * t, imu.accel_bias_walk.powi(2) * t];
         }
         let noise_floor = NoiseFloor::new(
             settings.position_noise.unwrap_or(PRIOR_POSITION_NOISE),
@@ -204,11 +212,12 @@ impl SkidEstimator {
         );
         Self {
             settings,
-            skid_process_noise: q,
+            constant_process_noise: q,
             noise_floor,
             consistency: Consistency::default(),
             state: None,
-            covariance: StateMatrix::zeros(),
+            covariance: [[0.0; STATES]; STATES],
+            biases_coupled: false,
             learned: noise_floor.learned(),
             reliance: Reliance::default(),
             inconsistent_fixes: 0,
@@ -289,7 +298,7 @@ impl SkidEstimator {
             z0[0] = pose[0];
             z0[1] = pose[1];
             z0[2] = pose[2];
-            let mut p0 = StateVector::zeros();
+            let mut p0 = [0.0; STATES];
             p0[0] = sp2;
             p0[1] = sp2;
             p0[2] = sh2;
@@ -301,7 +310,9 @@ impl SkidEstimator {
                 p0[GYRO_BIAS] = noise.gyro_bias_max.powi(2);
                 p0[ACCEL_BIAS] = noise.accel_bias_max.powi(2);
             }
-            self.covariance = StateMatrix::from_diagonal(&p0);
+            self.covariance =
+                core::array::from_fn(|i| core::array::from_fn(|j| if i == j { p0[i] } else { 0.0 }));
+            self.biases_coupled = false;
             self.state = Some(z0);
             return Ok(self.estimate(&z0, 0.0, [position_noise, heading_noise]));
         };
@@ -322,7 +333,7 @@ impl SkidEstimator {
         z[4] = z[4].clamp(-s.eta_rate_max, s.eta_rate_max);
         z[ODOMETRY_SCALE] = z[ODOMETRY_SCALE].clamp(-ODOMETRY_SCALE_MAX, ODOMETRY_SCALE_MAX);
         if with_position {
-            self.reliance = self.consistency.update(nis, z[3], self.covariance[(3, 3)], s.rho, s.period);
+            self.reliance = self.consistency.update(nis, z[3], self.covariance[3][3], s.rho, s.period);
             self.reacquire_if_lost(nis);
         }
         self.state = Some(z);
@@ -343,20 +354,35 @@ impl SkidEstimator {
         self.inconsistent_fixes = 0;
         for i in 3..6 {
             for j in 0..STATES {
-                self.covariance[(i, j)] = 0.0;
-                self.covariance[(j, i)] = 0.0;
+                self.covariance[i][j] = 0.0;
+                self.covariance[j][i] = 0.0;
             }
         }
-        self.covariance[(3, 3)] = s.rho.powi(2);
-        self.covariance[(4, 4)] = s.eta_rate_max.powi(2);
-        self.covariance[(5, 5)] = s.eta_rate_max.powi(2);
+        self.covariance[3][3] = s.rho.powi(2);
+        self.covariance[4][4] = s.eta_rate_max.powi(2);
+        self.covariance[5][5] = s.eta_rate_max.powi(2);
     }
 
     /// The Kalman correction for measurements of the states `rows` with `residual` and noise
     /// variances `variance`: `K = P H^T S^-1`, `z += K r`, `P = (I - K H) P (I - K H)^T +
-    /// K R K^T` (Joseph's form).
+    /// K R K^T` (Joseph's form), over the states in play ([`covariance`]).
     /// Returns the normalised innovation squared `r^T S^-1 r`.
     fn correct<const M: usize>(
+        &mut self,
+        z: &mut StateVector,
+        rows: [usize; M],
+        residual: [f64; M],
+        variance: [f64; M],
+    ) -> Result<f64, Error> {
+        if self.biases_coupled {
+            self.correct_states::<STATES, M>(z, rows, residual, variance)
+        } else {
+            self.correct_states::<UNCOUPLED, M>(z, rows, residual, variance)
+        }
+    }
+
+    /// [`Self::correct`] over the first `N` states.
+    fn correct_states<const N: usize, const M: usize>(
         &mut self,
         z: &mut StateVector,
         rows: [usize; M],
@@ -369,32 +395,32 @@ impl SkidEstimator {
         // correlation with the skid, scaled up), the skid keeps its own uncertainty; so does
         // the odometry's scale error, scaled with the pose, so that a scale a wheel spin has
         // pushed off re-acquires as quickly once the data fit again
-        let (cholesky, nis) = if nis > FADING_NIS {
-            let scale = (nis / FADING_NIS).sqrt();
-            let d = StateVector::from_fn(|i, _| if i < 3 || i == ODOMETRY_SCALE { scale } else { 1.0 });
-            self.covariance =
-                StateMatrix::from_diagonal(&d) * self.covariance * StateMatrix::from_diagonal(&d);
-            (self.innovation(&rows, &residual, &variance)?.0, nis)
+        let cholesky = if nis > FADING_NIS {
+            scale_pose_and_scale(&mut self.covariance, (nis / FADING_NIS).sqrt());
+            self.innovation(&rows, &residual, &variance)?.0
         } else {
-            (cholesky, nis)
+            cholesky
         };
         let p = &self.covariance;
         // P H^T: the measured columns of P; K = P H^T S^-1 by a solve with S's factor, not its
         // inverse, which loses digits when a correction cancels most of P
-        let p_ht = SMatrix::<f64, STATES, M>::from_fn(|i, j| p[(i, rows[j])]);
+        let p_ht = SMatrix::<f64, N, M>::from_fn(|i, j| p[i][rows[j]]);
         let gain = cholesky.solve(&p_ht.transpose()).transpose();
-        *z += gain * residual;
-        // Joseph's form, (I - K H) P (I - K H)^T + K R K^T: symmetric and positive semidefinite
-        // whatever the rounding
-        let mut keep = StateMatrix::identity();
-        for (j, &row) in rows.iter().enumerate() {
-            for i in 0..STATES {
-                keep[(i, row)] -= gain[(i, j)];
-            }
+        let step = gain * residual;
+        for (i, value) in step.iter().enumerate() {
+            z[i] += value;
         }
-        let noise = SMatrix::<f64, M, M>::from_diagonal(&SVector::<f64, M>::from(variance));
-        let updated = keep * self.covariance * keep.transpose() + gain * noise * gain.transpose();
-        self.covariance = (updated + updated.transpose()) * 0.5;
+        // Joseph's form: symmetric and positive semidefinite whatever the rounding
+        let kh: [[f64; M]; N] = core::array::from_fn(|i| core::array::from_fn(|m| gain[(i, m)]));
+        // (K R K^T)[i][j] = sum_m (K R)[i][m] K[j][m], R diagonal
+        let kr: [[f64; M]; N] = core::array::from_fn(|i| core::array::from_fn(|m| kh[i][m] * variance[m]));
+        joseph(&mut self.covariance, &Keep { columns: &rows, kh: &kh }, |i, j| {
+            let mut sum = kr[i][0] * kh[j][0];
+            for m in 1..M {
+                sum += kr[i][m] * kh[j][m];
+            }
+            sum
+        });
         Ok(nis)
     }
 
@@ -402,7 +428,7 @@ impl SkidEstimator {
     /// protocol 1.1): with the motion `u` of the period (odometry's `v`, the gyro's `w`) and the
     /// skid's mean rate over it, `eta_rate - eta_accel T / 2` at its end, the measurement
     /// `a_y = w v - eta_rate + eta_accel T / 2 + b_a` of the states `eta_rate`, `eta_accel` and
-    /// the bias `b_a`.
+    /// the bias `b_a`. An IMU sample has coupled the biases: all states are in play.
     fn correct_lateral_acceleration(
         &mut self,
         z: &mut StateVector,
@@ -410,27 +436,31 @@ impl SkidEstimator {
         u: &[f64; 2],
         noise: &ImuNoise,
     ) -> Result<(), Error> {
-        let half_period = 0.5 * self.settings.period;
-        let mut h = StateVector::zeros();
-        h[4] = -1.0;
-        h[5] = half_period;
-        h[ACCEL_BIAS] = 1.0;
-        let predicted = u[0] * u[1] + h.dot(z);
+        // H is zero but at these states, where it is h
+        const MEASURED: [usize; 3] = [4, 5, ACCEL_BIAS];
+        let h = [-1.0, 0.5 * self.settings.period, 1.0];
+        // h . v over the measured states, in the dense product's order
+        let dot = |v: [f64; 3]| h[0] * v[0] + h[1] * v[1] + h[2] * v[2];
+        let predicted = u[0] * u[1] + dot(MEASURED.map(|k| z[k]));
         let residual = sample.accel[1] - predicted;
-        let p_ht = self.covariance * h;
-        let innovation = h.dot(&p_ht) + noise.accel_noise.powi(2);
+        let p = &self.covariance;
+        let p_ht: [f64; STATES] = core::array::from_fn(|i| dot(MEASURED.map(|k| p[i][k])));
+        let variance = noise.accel_noise.powi(2);
+        let innovation = dot(MEASURED.map(|k| p_ht[k])) + variance;
         if innovation.is_nan() || innovation <= 0.0 {
             return Err(Error::Inconsistent {
                 name: "covariance",
                 reason: "the accelerometer's innovation variance is not positive".into(),
             });
         }
-        let gain = p_ht / innovation;
-        *z += gain * residual;
-        let keep = StateMatrix::identity() - gain * h.transpose();
-        let updated =
-            keep * self.covariance * keep.transpose() + gain * gain.transpose() * noise.accel_noise.powi(2);
-        self.covariance = (updated + updated.transpose()) * 0.5;
+        let gain = p_ht.map(|value| value / innovation);
+        for (i, g) in gain.iter().enumerate() {
+            z[i] += g * residual;
+        }
+        let kh: [[f64; 3]; STATES] = gain.map(|g| h.map(|hk| g * hk));
+        joseph(&mut self.covariance, &Keep { columns: &MEASURED, kh: &kh }, |i, j| {
+            gain[i] * gain[j] * variance
+        });
         Ok(())
     }
 
@@ -444,7 +474,7 @@ impl SkidEstimator {
     ) -> Result<(nalgebra::Cholesky<f64, nalgebra::Const<M>>, f64), Error> {
         let p = &self.covariance;
         let innovation_covariance = SMatrix::<f64, M, M>::from_fn(|i, j| {
-            p[(rows[i], rows[j])] + if i == j { variance[i] } else { 0.0 }
+            p[rows[i]][rows[j]] + if i == j { variance[i] } else { 0.0 }
         });
         let Some(cholesky) = innovation_covariance.cholesky() else {
             return Err(Error::Inconsistent {
@@ -457,9 +487,10 @@ impl SkidEstimator {
     }
 
     /// `z <- Phi(z, u)`, `P <- F P F^T + Q` with `F` the exact Jacobian of the Taylor map
-    /// ([`SkidAugmentedUnicycle::step_with_jacobian`]). Without a position fix the skid's
-    /// derivatives are zeroed, so the skid is held. `Q` is the skid's chain plus the pose's
-    /// unmodelled motion ([`Self::pose_process_noise`]).
+    /// ([`SkidAugmentedUnicycle::step_with_jacobian`]), over the states in play
+    /// ([`covariance`]). Without a position fix the skid's derivatives are zeroed, so the skid
+    /// is held. `Q` is the skid's chain plus the pose's unmodelled motion
+    /// ([`Self::pose_process_noise`]).
     fn predict(
         &mut self,
         z: &mut StateVector,
@@ -471,26 +502,26 @@ impl SkidEstimator {
     ) {
         let period = self.settings.period;
         let state: [f64; 6] = core::array::from_fn(|i| z[i]);
+        let heading = libm::sincos(z[2]);
         let (next, jacobian) =
-            SkidAugmentedUnicycle.step_with_jacobian(&state, u, period, self.settings.order);
-        let mut f = StateMatrix::identity();
-        for (i, row) in jacobian.iter().enumerate() {
-            for (j, &value) in row.iter().enumerate() {
-                f[(i, j)] = value;
-            }
-        }
+            SkidAugmentedUnicycle.step_with_jacobian_at(&state, heading, u, period, self.settings.order);
         // the speed is the odometry's scaled by (1 + s): d next / d s = v_odometry d next / d v,
         // to first order in w T (a move of T along the period's mean heading)
         let (sin, cos) = libm::sincos(z[2] + 0.5 * u[1] * period);
-        f[(0, ODOMETRY_SCALE)] = odometry_speed * period * cos;
-        f[(1, ODOMETRY_SCALE)] = odometry_speed * period * sin;
+        // the position's rows at theta, eta, eta_rate, eta_accel, s (and b_g, below)
+        let mut f = Transition {
+            position: [0, 1].map(|i| core::array::from_fn(|m| jacobian[i][2 + m])),
+            position_by_gyro_bias: [0.0; 2],
+            position_by_scale: [odometry_speed * period * cos, odometry_speed * period * sin],
+            heading_by_gyro_bias: 0.0,
+            skid: core::array::from_fn(|r| core::array::from_fn(|c| jacobian[3 + r][3 + c])),
+        };
         if from_gyro {
             // the yaw rate is the gyro less its bias: d next / d b_g = -d next / d w, to first
             // order in w T for the position (its move turned by half the period's turn)
             let (dx, dy) = (next[0] - z[0], next[1] - z[1]);
-            f[(0, GYRO_BIAS)] = 0.5 * period * dy;
-            f[(1, GYRO_BIAS)] = -0.5 * period * dx;
-            f[(2, GYRO_BIAS)] = -period;
+            f.position_by_gyro_bias = [0.5 * period * dy, -0.5 * period * dx];
+            f.heading_by_gyro_bias = -period;
         }
         let mut predicted = *z;
         for (i, value) in next.iter().enumerate() {
@@ -500,40 +531,42 @@ impl SkidEstimator {
             predicted[3] = z[3];
             predicted[4] = 0.0;
             predicted[5] = 0.0;
-            for j in 0..6 {
-                f[(3, j)] = if j == 3 { 1.0 } else { 0.0 };
-                f[(4, j)] = 0.0;
-                f[(5, j)] = 0.0;
-            }
+            f.skid = [[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3]];
         }
-        let mut process_noise = self.skid_process_noise + self.pose_process_noise(z[2], measurement_variance);
+        let mut process_noise = ProcessNoise {
+            pose: self.pose_process_noise(heading, measurement_variance),
+            ..self.constant_process_noise
+        };
         if let (true, Some(imu)) = (from_gyro, self.settings.imu) {
             // the gyro's window mean turns its noise into heading over the period
-            process_noise[(2, 2)] += (imu.gyro_noise * period).powi(2);
+            process_noise.pose[2][2] += (imu.gyro_noise * period).powi(2);
         }
         *z = predicted;
-        self.covariance = f * self.covariance * f.transpose() + process_noise;
+        self.biases_coupled |= from_gyro;
+        if self.biases_coupled {
+            propagate::<STATES>(&mut self.covariance, &f, &process_noise);
+        } else {
+            propagate::<UNCOUPLED>(&mut self.covariance, &f, &process_noise);
+        }
     }
 
-    /// The pose's process noise over one period: across the track the floor
+    /// The pose's process noise over one period (its block of `Q`): across the track the floor
     /// `position_process_noise^2 T`; along it and in the heading the floor or, when more, the
     /// odometry's learned departure from the motion beyond what the measurement noise explains,
-    /// rotated to the world by the heading `theta`.
-    fn pose_process_noise(&self, theta: f64, measurement_variance: [f64; 2]) -> StateMatrix {
+    /// rotated to the world by the heading, given as its `(sin, cos)`.
+    fn pose_process_noise(&self, (sin, cos): (f64, f64), measurement_variance: [f64; 2]) -> [[f64; 3]; 3] {
         let s = &self.settings;
         let floor_position = s.position_process_noise.powi(2) * s.period;
         let floor_heading = s.heading_process_noise.powi(2) * s.period;
         let learned = self.noise_floor.mean_squares();
         let along = floor_position.max(learned[0] - 2.0 * measurement_variance[0]);
         let heading = floor_heading.max(learned[1] - 2.0 * measurement_variance[1]);
-        let (sin, cos) = libm::sincos(theta);
-        let mut q = StateMatrix::zeros();
-        q[(0, 0)] = along * cos * cos + floor_position * sin * sin;
-        q[(1, 1)] = along * sin * sin + floor_position * cos * cos;
-        q[(0, 1)] = (along - floor_position) * sin * cos;
-        q[(1, 0)] = q[(0, 1)];
-        q[(2, 2)] = heading;
-        q
+        let across_along = (along - floor_position) * sin * cos;
+        [
+            [along * cos * cos + floor_position * sin * sin, across_along, 0.0],
+            [across_along, along * sin * sin + floor_position * cos * cos, 0.0],
+            [0.0, 0.0, heading],
+        ]
     }
 
     fn estimate(&self, z: &StateVector, nis: f64, measurement_noise: [f64; 2]) -> SkidEstimate {
@@ -541,7 +574,7 @@ impl SkidEstimator {
             pose: [z[0], z[1], z[2]],
             eta: z[3],
             eta_rate: z[4],
-            eta_std: self.covariance[(3, 3)].max(0.0).sqrt(),
+            eta_std: self.covariance[3][3].max(0.0).sqrt(),
             nis,
             reliance: self.reliance,
             measurement_noise,
