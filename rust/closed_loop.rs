@@ -226,19 +226,7 @@ pub fn checked_unicycle_rk4_period(
     eta_samples: &[f64],
     period: f64,
 ) -> Result<[f64; 3], Error> {
-    crate::taylor::check_period(period)?;
-    crate::error::check_finite("state", x)?;
-    crate::error::check_finite("control", u)?;
-    crate::error::check_finite("eta_samples", eta_samples)?;
-    if eta_samples.len() < 3 || eta_samples.len() % 2 == 0 {
-        return Err(Error::Inconsistent {
-            name: "eta_samples",
-            reason: format!(
-                "has {} entries: expected 2 n + 1 >= 3 (eta at every half substep)",
-                eta_samples.len()
-            ),
-        });
-    }
+    crate::plant::check_period_arguments(x, u, eta_samples, period)?;
     Ok(unicycle_rk4_period(x, u, eta_samples, period))
 }
 

@@ -26,6 +26,25 @@ fn sinc(a: f64) -> f64 {
     }
 }
 
+/// The checks of one period's arguments: a valid `period`, finite `x`, `u` and `eta_samples`,
+/// and `2 n + 1 >= 3` samples of `eta` (every half substep of `n` RK4 substeps).
+pub fn check_period_arguments(x: &[f64], u: &[f64], eta_samples: &[f64], period: f64) -> Result<(), Error> {
+    check_period(period)?;
+    check_finite("state", x)?;
+    check_finite("control", u)?;
+    check_finite("eta_samples", eta_samples)?;
+    if eta_samples.len() < 3 || eta_samples.len() % 2 == 0 {
+        return Err(Error::Inconsistent {
+            name: "eta_samples",
+            reason: format!(
+                "has {} entries: expected 2 n + 1 >= 3 (eta at every half substep)",
+                eta_samples.len()
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// One sampling period of the plant: the model integrated by classical fourth-order
 /// Runge-Kutta over `n` equal substeps, with the input held (ZOH) and the disturbance
 /// evaluated continuously.
@@ -42,19 +61,7 @@ pub fn rk4_period<M, const N: usize, const A: usize>(
 where
     M: ControlAffineModel<N, A>,
 {
-    check_period(period)?;
-    check_finite("state", x)?;
-    check_finite("control", u)?;
-    check_finite("eta_samples", eta_samples)?;
-    if eta_samples.len() < 3 || eta_samples.len() % 2 == 0 {
-        return Err(Error::Inconsistent {
-            name: "eta_samples",
-            reason: format!(
-                "has {} entries: expected 2 n + 1 >= 3 (eta at every half substep)",
-                eta_samples.len()
-            ),
-        });
-    }
+    check_period_arguments(x, u, eta_samples, period)?;
     let substeps = (eta_samples.len() - 1) / 2;
     let h = period / substeps as f64;
     let mut state = *x;

@@ -702,9 +702,12 @@ impl ControllerSettings {
             SkidRateChoice::Extrapolate => SkidRate::Extrapolate,
             SkidRateChoice::Hold => SkidRate::Hold,
         };
+        let tracker = MacTracker::new(law, source, rate);
+        if self.skid != SkidChoice::Estimate || self.grip_hold_time == 0.0 {
+            return Ok(tracker);
+        }
         let grip = self.friction.unwrap_or(ASSUMED_FRICTION) * GRAVITY * TYRE_LOAD_SHARE;
-        let hold = GripHold::new(grip, self.period, self.grip_hold_time);
-        Ok(MacTracker::new(law, source, rate).with_grip_hold(hold))
+        Ok(tracker.with_grip_hold(GripHold::new(grip, self.period, self.grip_hold_time)))
     }
 }
 

@@ -96,19 +96,20 @@ pub struct MacTracker {
     skid: SkidSource,
     rate: SkidRate,
     last_moved: Option<[f64; 2]>,
-    grip_hold: GripHold,
+    /// The estimate's hold at the grip, when estimating with a hold time.
+    grip_hold: Option<GripHold>,
 }
 
 impl MacTracker {
     /// Combines a law and a skid source.
     pub fn new(law: MacLaw, skid: SkidSource, rate: SkidRate) -> Self {
-        Self { law, skid, rate, last_moved: None, grip_hold: GripHold::new(0.0, 1.0, 0.0) }
+        Self { law, skid, rate, last_moved: None, grip_hold: None }
     }
 
     /// The same tracker with the estimate held back while the robot works at its grip
     /// ([`crate::grip_hold`]).
     pub fn with_grip_hold(mut self, grip_hold: GripHold) -> Self {
-        self.grip_hold = grip_hold;
+        self.grip_hold = Some(grip_hold);
         self
     }
 
@@ -131,7 +132,9 @@ impl MacTracker {
             SkidSource::Ignore => {}
         }
         self.last_moved = None;
-        self.grip_hold.reset();
+        if let Some(hold) = &mut self.grip_hold {
+            hold.reset();
+        }
     }
 
     /// One control step from what was `sensed`. Its `eta` must be given exactly when the source
@@ -172,8 +175,8 @@ impl MacTracker {
                     }
                 };
                 let Reliance { trust, skid_weight } = estimate.reliance;
-                let (trust, skid_weight) =
-                    if self.grip_hold.holding() { (0.0, 0.0) } else { (trust, skid_weight) };
+                let held = self.grip_hold.as_ref().is_some_and(GripHold::holding);
+                let (trust, skid_weight) = if held { (0.0, 0.0) } else { (trust, skid_weight) };
                 let skid = SkidForecast {
                     eta: skid_weight * estimate.eta,
                     eta_rate: skid_weight * estimate.eta_rate,
@@ -196,10 +199,11 @@ impl MacTracker {
         }
         let step = self.law.step(&pose_used, reference_now, reference_next, skid)?;
         self.last_moved = Some(step.moved);
-        let bounds = &self.law.settings().bounds;
-        let on_boundary =
-            bounds.planes().iter().any(|plane| plane.violation(&step.control) > -BOUNDARY_TOLERANCE);
-        self.grip_hold.record(&step.control, on_boundary);
+        if let Some(hold) = &mut self.grip_hold {
+            let planes = self.law.settings().bounds.planes();
+            let on_boundary = planes.iter().any(|plane| plane.violation(&step.control) > -BOUNDARY_TOLERANCE);
+            hold.record(&step.control, on_boundary);
+        }
         Ok(TrackerStep { step, skid, estimate })
     }
 }

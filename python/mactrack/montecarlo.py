@@ -490,20 +490,32 @@ def save_figures(
         ax.step(values, np.arange(1, len(values) + 1) / len(values), where="post")
         for q in (50, 95, 99):
             ax.axvline(float(np.percentile(values, q)), ls=":", lw=0.8, color="grey")
-        ax.set_xlabel(key)
-        ax.set_ylabel("share of runs")
-        ax.set_title(f"CDF of {key} over {len(values)} runs")
-        fig.tight_layout()
-        paths.append(out / f"cdf-{key}.png")
-        fig.savefig(paths[-1], dpi=100)
-        plt.close(fig)
+        paths.append(
+            _save(
+                fig,
+                ax,
+                key,
+                "share of runs",
+                f"CDF of {key} over {len(values)} runs",
+                out / f"cdf-{key}.png",
+            )
+        )
         fig, ax = plt.subplots(figsize=(5, 3.5))
         ax.hist(values, bins=min(50, max(5, len(values) // 20)))
-        ax.set_xlabel(key)
-        ax.set_ylabel("runs")
-        ax.set_title(f"{key} over {len(values)} runs")
-        fig.tight_layout()
-        paths.append(out / f"hist-{key}.png")
-        fig.savefig(paths[-1], dpi=100)
-        plt.close(fig)
+        paths.append(
+            _save(fig, ax, key, "runs", f"{key} over {len(values)} runs", out / f"hist-{key}.png")
+        )
     return paths
+
+
+def _save(fig: Any, ax: Any, xlabel: str, ylabel: str, title: str, path: Path) -> Path:
+    """Labels ``ax``, writes ``fig`` to ``path`` and closes it."""
+    import matplotlib.pyplot as plt
+
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
