@@ -213,7 +213,11 @@ def test_mactrack_run_fuses_the_imu_and_logs_it_in_the_log_and_the_bag(
     assert returncode == 0, stderr
     assert "IMU: its means reached the controller in" in stdout
     rows = [row for row in read_cycle_log(log) if row["event"] == "ok"]
-    assert len(rows) >= 30 and all(row["imu_samples"] for row in rows)
+    # every cycle read the IMU; its samples are the window's at 1 kHz (the first cycle's window
+    # began at the probe on connecting, and may be shorter than a sample)
+    assert len(rows) >= 30 and all(row["imu_samples"] is not None for row in rows)
+    for row in rows:
+        assert abs(row["imu_samples"] - 1000.0 * row["imu_window_s"]) <= 1.0, row
     topics = read_topics(bag)
     logged = {}
     for _, array in topics["/diagnostics"]:
