@@ -171,6 +171,57 @@ impl ControlAffineModel<5, 2> for ActuatedUnicycle {
             disturbance: [s, -c, o, o, o],
         }
     }
+
+    /// The closed form of eq. 9 for the lagged wheels, one `sin_cos` in all. The speeds close
+    /// their gap to the held command exponentially: `v_1 = (u_v - v) / tau` and
+    /// `v_{l+1} = -v_l / (tau (l + 1))` after, `w` alike; the heading integrates `w`,
+    /// `th_{l+1} = w_l / (l + 1)`. With `z = x_H + i y_H`, `zdot = a E` for `a = v - i eta`
+    /// and `E = e^{i th}`, whose coefficients follow from `Edot = i thdot E`:
+    /// `E_{l+1} = i / (l + 1) sum_{k=0..l} (k + 1) th_{k+1} E_{l-k}`, and
+    /// `z_{l+1} = 1 / (l + 1) sum_{k=0..l} a_k E_{l-k}` (Cauchy products).
+    #[inline]
+    fn taylor_coefficients<R: Ring, const K: usize>(&self, x: &[R; 5], u: &[R; 2], eta: R) -> [[R; 5]; K] {
+        let mut coefficients = [[R::zero(); 5]; K];
+        coefficients[0] = *x;
+        if K == 1 {
+            return coefficients;
+        }
+        let rate = -1.0 / self.tau;
+        // the speeds' and the heading's coefficients
+        for l in 0..K - 1 {
+            let next = 1.0 / (l + 1) as f64;
+            let [.., v, w] = coefficients[l];
+            let (dv, dw) = if l == 0 { (u[0] - v, u[1] - w) } else { (-v, -w) };
+            coefficients[l + 1][3] = dv.scale(-rate * next);
+            coefficients[l + 1][4] = dw.scale(-rate * next);
+            coefficients[l + 1][2] = w.scale(next);
+        }
+        // E = e^{i th} and the position, as (re, im) pairs
+        let (s, c) = x[2].sin_cos();
+        let mut turn = [(R::zero(), R::zero()); K];
+        turn[0] = (c, s);
+        for l in 0..K - 1 {
+            let next = 1.0 / (l + 1) as f64;
+            let (mut re, mut im) = (R::zero(), R::zero());
+            // a_0 = v_0 - i eta, a_k = v_k after: the skid's part of z_{l+1} is -i eta E_l
+            let (e_re, e_im) = turn[l];
+            let (mut moved_re, mut moved_im) = (eta * e_im, -(eta * e_re));
+            for k in 0..=l {
+                let (e_re, e_im) = turn[l - k];
+                let th = coefficients[k + 1][2].scale((k + 1) as f64);
+                re = re + th * e_re;
+                im = im + th * e_im;
+                let v = coefficients[k][3];
+                moved_re = moved_re + v * e_re;
+                moved_im = moved_im + v * e_im;
+            }
+            // i (re + i im) = -im + i re
+            turn[l + 1] = ((-im).scale(next), re.scale(next));
+            coefficients[l + 1][0] = moved_re.scale(next);
+            coefficients[l + 1][1] = moved_im.scale(next);
+        }
+        coefficients
+    }
 }
 
 impl ActuatedUnicycle {

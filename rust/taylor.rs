@@ -15,8 +15,9 @@
 //! Jacobians in the same pass.
 //!
 //! A model may instead provide its Taylor coefficients in closed form
-//! ([`ControlAffineModel::taylor_coefficients`]); the skidding unicycle does (one `sin_cos`
-//! per map instead of `M`), and its tests check the closed form against this recursion.
+//! ([`ControlAffineModel::taylor_coefficients`]); the skidding unicycle and the unicycle on
+//! lagging wheels do (one `sin_cos` per map instead of `M`), and the tests check each closed
+//! form against this recursion.
 
 use crate::error::{check_range, Error};
 use crate::jet::Jet;
@@ -196,9 +197,9 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{SkidAugmentedUnicycle, SkiddingUnicycle};
+    use crate::model::{ActuatedUnicycle, SkidAugmentedUnicycle, SkiddingUnicycle};
     use crate::plant::exact_unicycle_step;
-    use crate::ring::Dual;
+    use crate::ring::{Dual, Dual2};
 
     /// The closed form of `Phi_T^M` for eq. 6: with `z = x + i y`, `zdot = (v - i eta) e^{i th}`
     /// and `th = th0 + w t`, so `A^[l]_z = (v - i eta) (i w)^{l-1} e^{i th0}` and `A^[l]_th = 0`
@@ -330,6 +331,57 @@ mod tests {
                 assert!((a[i].re - b[i].re).abs() < 1e-13, "order {order} state {i}");
                 for j in 0..6 {
                     assert!((a[i].eps[j] - b[i].eps[j]).abs() < 1e-12, "order {order} d{i}/d{j}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lagged_model_closed_form_matches_the_jet_recursion() {
+        // wheels lagging 60 ms over a substep of 25 ms, speeds far from the command, a skid
+        let model = ActuatedUnicycle { tau: 0.06 };
+        let (x, u, eta, h) = ([0.3, -1.2, 2.1, 0.35, -0.8], [0.9, 1.7], 0.04, 0.025);
+        let xd: [Dual<7>; 5] = core::array::from_fn(|i| Dual::variable(x[i], i));
+        let ud = [Dual::variable(u[0], 5), Dual::variable(u[1], 6)];
+        let u2 = [Dual2::variable(u[0], 0), Dual2::variable(u[1], 1)];
+        let x2 = x.map(Dual2::constant);
+        for order in 1..=12 {
+            let a = taylor_map_of_order::<ActuatedUnicycle, Dual<7>, 5, 2>(order).unwrap()(
+                &model,
+                &xd,
+                &ud,
+                Dual::constant(eta),
+                h,
+            );
+            let b = taylor_map_by_jets_of_order::<ActuatedUnicycle, Dual<7>, 5, 2>(order).unwrap()(
+                &model,
+                &xd,
+                &ud,
+                Dual::constant(eta),
+                h,
+            );
+            let a2 = taylor_map_of_order::<ActuatedUnicycle, Dual2, 5, 2>(order).unwrap()(
+                &model,
+                &x2,
+                &u2,
+                Dual2::constant(eta),
+                h,
+            );
+            let b2 = taylor_map_by_jets_of_order::<ActuatedUnicycle, Dual2, 5, 2>(order).unwrap()(
+                &model,
+                &x2,
+                &u2,
+                Dual2::constant(eta),
+                h,
+            );
+            for i in 0..5 {
+                assert!((a[i].re - b[i].re).abs() < 1e-13, "order {order} state {i}");
+                for j in 0..7 {
+                    assert!((a[i].eps[j] - b[i].eps[j]).abs() < 1e-12, "order {order} d{i}/d{j}");
+                }
+                for (j, k) in [(0, 0), (0, 1), (1, 1)] {
+                    let (closed, jets) = (a2[i].hess[j][k], b2[i].hess[j][k]);
+                    assert!((closed - jets).abs() < 1e-12, "order {order} d2 {i}/d{j}d{k}");
                 }
             }
         }
