@@ -336,6 +336,24 @@ mod tests {
         }
     }
 
+    /// The map of `order` from the model's Taylor coefficients and by the jet recursion.
+    fn closed_form_and_jets<M, R, const N: usize>(
+        model: &M,
+        order: usize,
+        x: &[R; N],
+        u: &[R; 2],
+        eta: R,
+        period: f64,
+    ) -> ([R; N], [R; N])
+    where
+        M: ControlAffineModel<N, 2>,
+        R: Ring,
+    {
+        let closed = taylor_map_of_order::<M, R, N, 2>(order).unwrap()(model, x, u, eta, period);
+        let jets = taylor_map_by_jets_of_order::<M, R, N, 2>(order).unwrap()(model, x, u, eta, period);
+        (closed, jets)
+    }
+
     #[test]
     fn lagged_model_closed_form_matches_the_jet_recursion() {
         // wheels lagging 60 ms over a substep of 25 ms, speeds far from the command, a skid
@@ -346,34 +364,8 @@ mod tests {
         let u2 = [Dual2::variable(u[0], 0), Dual2::variable(u[1], 1)];
         let x2 = x.map(Dual2::constant);
         for order in 1..=12 {
-            let a = taylor_map_of_order::<ActuatedUnicycle, Dual<7>, 5, 2>(order).unwrap()(
-                &model,
-                &xd,
-                &ud,
-                Dual::constant(eta),
-                h,
-            );
-            let b = taylor_map_by_jets_of_order::<ActuatedUnicycle, Dual<7>, 5, 2>(order).unwrap()(
-                &model,
-                &xd,
-                &ud,
-                Dual::constant(eta),
-                h,
-            );
-            let a2 = taylor_map_of_order::<ActuatedUnicycle, Dual2, 5, 2>(order).unwrap()(
-                &model,
-                &x2,
-                &u2,
-                Dual2::constant(eta),
-                h,
-            );
-            let b2 = taylor_map_by_jets_of_order::<ActuatedUnicycle, Dual2, 5, 2>(order).unwrap()(
-                &model,
-                &x2,
-                &u2,
-                Dual2::constant(eta),
-                h,
-            );
+            let (a, b) = closed_form_and_jets(&model, order, &xd, &ud, Dual::constant(eta), h);
+            let (a2, b2) = closed_form_and_jets(&model, order, &x2, &u2, Dual2::constant(eta), h);
             for i in 0..5 {
                 assert!((a[i].re - b[i].re).abs() < 1e-13, "order {order} state {i}");
                 for j in 0..7 {
