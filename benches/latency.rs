@@ -18,7 +18,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use mactrack::plant::{exact_unicycle_step, lagged_period};
 use mactrack::ring::{Dual, Ring};
 use mactrack::taylor::{taylor_map_by_jets_of_order, taylor_map_of_order};
-use mactrack::{ControllerSettings, ImuSample, MacLaw, Sensed, SkidForecast, SkiddingUnicycle};
+use mactrack::{ControllerSettings, ImuSample, MacLaw, MacTracker, Sensed, SkidForecast, SkiddingUnicycle};
 
 const PERIOD: f64 = 0.1;
 
@@ -104,15 +104,28 @@ fn mac_step_with_estimation(c: &mut Criterion) {
         let step = tracker.step(&Sensed::pose(poses[k]), &reference[k], &reference[k + 1]).expect("finite");
         poses.push(exact_unicycle_step(&poses[k], &step.step.applied, eta, PERIOD));
     }
+    let sensed: Vec<Sensed> = poses.into_iter().map(Sensed::pose).collect();
+    bench_tracker_replay(c, "mac_step_with_estimation", &mut tracker, &sensed, &reference);
+}
+
+/// Times `tracker`'s step over the recorded `sensed` samples and the `reference`, in order,
+/// starting again (reset) after the last.
+fn bench_tracker_replay(
+    c: &mut Criterion,
+    name: &str,
+    tracker: &mut MacTracker,
+    sensed: &[Sensed],
+    reference: &[[f64; 3]],
+) {
     tracker.reset();
     let mut k = 0usize;
-    c.bench_function("mac_step_with_estimation", |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             let step = tracker
-                .step(black_box(&Sensed::pose(poses[k])), &reference[k], &reference[k + 1])
+                .step(black_box(&sensed[k]), &reference[k], &reference[k + 1])
                 .expect("finite arguments");
             k += 1;
-            if k == poses.len() {
+            if k == sensed.len() {
                 k = 0;
                 tracker.reset();
             }
@@ -138,21 +151,7 @@ fn mac_step_with_estimation_imu(c: &mut Criterion) {
         let pose = exact_unicycle_step(&sensed[k].pose, &applied, eta, PERIOD);
         sensed.push(Sensed { imu: Some(imu(&applied)), ..Sensed::pose(pose) });
     }
-    tracker.reset();
-    let mut k = 0usize;
-    c.bench_function("mac_step_with_estimation_imu", |b| {
-        b.iter(|| {
-            let step = tracker
-                .step(black_box(&sensed[k]), &reference[k], &reference[k + 1])
-                .expect("finite arguments");
-            k += 1;
-            if k == sensed.len() {
-                k = 0;
-                tracker.reset();
-            }
-            step.step.control
-        })
-    });
+    bench_tracker_replay(c, "mac_step_with_estimation_imu", &mut tracker, &sensed, &reference);
 }
 
 fn taylor_step(c: &mut Criterion) {

@@ -186,14 +186,14 @@ impl ControlAffineModel<5, 2> for ActuatedUnicycle {
         if K == 1 {
             return coefficients;
         }
-        let rate = -1.0 / self.tau;
+        let gain = 1.0 / self.tau;
         // the speeds' and the heading's coefficients
         for l in 0..K - 1 {
             let next = 1.0 / (l + 1) as f64;
             let [.., v, w] = coefficients[l];
             let (dv, dw) = if l == 0 { (u[0] - v, u[1] - w) } else { (-v, -w) };
-            coefficients[l + 1][3] = dv.scale(-rate * next);
-            coefficients[l + 1][4] = dw.scale(-rate * next);
+            coefficients[l + 1][3] = dv.scale(gain * next);
+            coefficients[l + 1][4] = dw.scale(gain * next);
             coefficients[l + 1][2] = w.scale(next);
         }
         // E = e^{i th} and the position, as (re, im) pairs

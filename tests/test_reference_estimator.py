@@ -78,17 +78,22 @@ def _calls(drive: Drive):
     return enumerate(zip(drive.poses, drive.odometry, drive.fixes, strict=True))
 
 
-def _compare(cfg: ref.EstimatorConfig, drive: Drive, **law) -> list[ref.Estimate]:
-    """Run the core and the reference over a drive, checking every call; the reference's
-    estimates. ``law`` adds keywords of the controller that the estimator does not use."""
+def _matched_calls(cfg: ref.EstimatorConfig, drive: Drive, **law):
+    """Run the core and the reference over a drive, checking every call; yields ``(fix, want,
+    got)`` per call: whether it held a fix, the reference's estimate and the core's
+    ``last_estimate``. ``law`` adds keywords of the controller that the estimator does not use."""
     controller = mactrack.MacController(**cfg.kwargs(), **law)
     reference = ref.ReferenceEstimator(cfg)
-    estimates = []
     for k, (pose, u, fix) in _calls(drive):
         controller.step(pose, pose, _ahead(pose), odometry=u, has_position=fix)
-        estimates.append(reference.step(pose, u, fix))
-        _assert_matches(controller, estimates[-1], cfg, k)
-    return estimates
+        want = reference.step(pose, u, fix)
+        _assert_matches(controller, want, cfg, k)
+        yield fix, want, controller.last_estimate
+
+
+def _compare(cfg: ref.EstimatorConfig, drive: Drive, **law) -> list[ref.Estimate]:
+    """:func:`_matched_calls` over the whole drive: the reference's estimates."""
+    return [want for _, want, _ in _matched_calls(cfg, drive, **law)]
 
 
 def fix_far_across(steps: tuple[int, int], heading_only: bool = True, **config):
@@ -172,13 +177,8 @@ def test_heading_only_calls_hold_the_skid(case):
     """has_position=False: only the heading is corrected, the skid's rate is held at 0 (its
     rows of F and of the heading's covariance are zero), and the reliance keeps its values."""
     cfg, drive = case
-    controller = mactrack.MacController(**cfg.kwargs())
-    reference = ref.ReferenceEstimator(cfg)
     held, previous = 0, None
-    for k, (pose, u, fix) in _calls(drive):
-        controller.step(pose, pose, _ahead(pose), odometry=u, has_position=fix)
-        _assert_matches(controller, reference.step(pose, u, fix), cfg, k)
-        got = controller.last_estimate
+    for fix, _, got in _matched_calls(cfg, drive):
         if not fix:
             held += 1
             assert got["eta_rate"] == 0.0
@@ -219,14 +219,8 @@ def test_skid_clamped_at_rho(case):
     """A skid of 0.25-0.3 m/s against rho <= 0.1: the estimate stops at +-rho, where the
     law's weight on it is 0 (the bound's share)."""
     cfg, drive = case
-    controller = mactrack.MacController(**cfg.kwargs())
-    reference = ref.ReferenceEstimator(cfg)
     pinned = 0
-    for k, (pose, u, fix) in _calls(drive):
-        controller.step(pose, pose, _ahead(pose), odometry=u, has_position=fix)
-        want = reference.step(pose, u, fix)
-        _assert_matches(controller, want, cfg, k)
-        got = controller.last_estimate
+    for fix, want, got in _matched_calls(cfg, drive):
         assert abs(got["eta"]) <= cfg.rho
         if abs(want.eta) == cfg.rho and fix:
             pinned += 1
@@ -344,14 +338,9 @@ def test_scale_clamped_at_its_bound(case):
     """A robot 60-80 % faster or 50-70 % slower than its odometry: the scale error stops at
     +-0.2 (ESTIMATOR "Correction"), the core with the reference."""
     cfg, drive = case
-    controller = mactrack.MacController(**cfg.kwargs())
-    reference = ref.ReferenceEstimator(cfg)
     pinned = 0
-    for k, (pose, u, fix) in _calls(drive):
-        controller.step(pose, pose, _ahead(pose), odometry=u, has_position=fix)
-        want = reference.step(pose, u, fix)
-        _assert_matches(controller, want, cfg, k)
-        got = controller.last_estimate["odometry_scale"]
+    for _, want, estimate in _matched_calls(cfg, drive):
+        got = estimate["odometry_scale"]
         assert abs(got) <= ref.SCALE_MAX
         if abs(want.odometry_scale) == ref.SCALE_MAX:
             pinned += 1
