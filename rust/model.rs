@@ -186,8 +186,43 @@ impl ControlAffineModel<5, 2> for ActuatedUnicycle {
         if K == 1 {
             return coefficients;
         }
+        self.speed_and_heading_coefficients(&mut coefficients, u);
+        // (k + 1) th_{k+1}: the coefficients of thdot
+        let heading_rate: [R; K] = core::array::from_fn(|k| {
+            if k + 1 < K {
+                coefficients[k + 1][2].scale((k + 1) as f64)
+            } else {
+                R::zero()
+            }
+        });
+        // E = e^{i th} as (re, im) pairs
+        let (s, c) = x[2].sin_cos();
+        let mut turn = [(R::zero(), R::zero()); K];
+        turn[0] = (c, s);
+        // one coefficient after another, each a sum of fixed length
+        macro_rules! orders {
+            ($($known:literal)*) => {
+                $( if $known + 1 < K {
+                    turn_and_position_coefficient::<R, K, $known>(&mut coefficients, &mut turn, &heading_rate, eta);
+                } )*
+            };
+        }
+        orders!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19);
+        coefficients
+    }
+}
+
+impl ActuatedUnicycle {
+    /// The speeds' and the heading's Taylor coefficients (eq. 9 for the lagged wheels):
+    /// `v_1 = (u_v - v) / tau`, `v_{l+1} = -v_l / (tau (l + 1))` after, `w` alike, and
+    /// `th_{l+1} = w_l / (l + 1)`.
+    #[inline]
+    fn speed_and_heading_coefficients<R: Ring, const K: usize>(
+        &self,
+        coefficients: &mut [[R; 5]; K],
+        u: &[R; 2],
+    ) {
         let gain = 1.0 / self.tau;
-        // the speeds' and the heading's coefficients
         for l in 0..K - 1 {
             let next = 1.0 / (l + 1) as f64;
             let [.., v, w] = coefficients[l];
@@ -196,35 +231,8 @@ impl ControlAffineModel<5, 2> for ActuatedUnicycle {
             coefficients[l + 1][4] = dw.scale(gain * next);
             coefficients[l + 1][2] = w.scale(next);
         }
-        // E = e^{i th} and the position, as (re, im) pairs
-        let (s, c) = x[2].sin_cos();
-        let mut turn = [(R::zero(), R::zero()); K];
-        turn[0] = (c, s);
-        for l in 0..K - 1 {
-            let next = 1.0 / (l + 1) as f64;
-            let (mut re, mut im) = (R::zero(), R::zero());
-            // a_0 = v_0 - i eta, a_k = v_k after: the skid's part of z_{l+1} is -i eta E_l
-            let (e_re, e_im) = turn[l];
-            let (mut moved_re, mut moved_im) = (eta * e_im, -(eta * e_re));
-            for k in 0..=l {
-                let (e_re, e_im) = turn[l - k];
-                let th = coefficients[k + 1][2].scale((k + 1) as f64);
-                re = re + th * e_re;
-                im = im + th * e_im;
-                let v = coefficients[k][3];
-                moved_re = moved_re + v * e_re;
-                moved_im = moved_im + v * e_im;
-            }
-            // i (re + i im) = -im + i re
-            turn[l + 1] = ((-im).scale(next), re.scale(next));
-            coefficients[l + 1][0] = moved_re.scale(next);
-            coefficients[l + 1][1] = moved_im.scale(next);
-        }
-        coefficients
     }
-}
 
-impl ActuatedUnicycle {
     /// The mean of a wheel speed over `period` [s] that starts at `start` and follows the held
     /// command `target` with the lag `tau`: `target + (start - target) (tau / T) (1 - e^{-T/tau})`.
     pub fn mean_speed(&self, start: f64, target: f64, period: f64) -> f64 {
@@ -235,6 +243,37 @@ impl ActuatedUnicycle {
     pub fn end_speed(&self, start: f64, target: f64, period: f64) -> f64 {
         target + (start - target) * (-period / self.tau).exp()
     }
+}
+
+/// With the coefficients `0 ..= L` of `E = e^{i th}` (`turn`) and of the speeds and heading
+/// known, `E_{L+1} = i / (L + 1) sum_{k=0..L} (k + 1) th_{k+1} E_{L-k}` and the position's
+/// `z_{L+1} = 1 / (L + 1) (-i eta E_L + sum_{k=0..L} v_k E_{L-k})` (eq. 9, the Cauchy
+/// products of [`ActuatedUnicycle`]'s closed form; `heading_rate[k] = (k + 1) th_{k+1}`).
+#[inline(always)]
+fn turn_and_position_coefficient<R: Ring, const K: usize, const L: usize>(
+    coefficients: &mut [[R; 5]; K],
+    turn: &mut [(R, R); K],
+    heading_rate: &[R; K],
+    eta: R,
+) {
+    let next = 1.0 / (L + 1) as f64;
+    let (mut re, mut im) = (R::zero(), R::zero());
+    // a_0 = v_0 - i eta, a_k = v_k after: the skid's part of z_{L+1} is -i eta E_L
+    let (e_re, e_im) = turn[L];
+    let (mut moved_re, mut moved_im) = (eta * e_im, -(eta * e_re));
+    for k in 0..=L {
+        let (e_re, e_im) = turn[L - k];
+        let th = heading_rate[k];
+        re = re + th * e_re;
+        im = im + th * e_im;
+        let v = coefficients[k][3];
+        moved_re = moved_re + v * e_re;
+        moved_im = moved_im + v * e_im;
+    }
+    // i (re + i im) = -im + i re
+    turn[L + 1] = ((-im).scale(next), re.scale(next));
+    coefficients[L + 1][0] = moved_re.scale(next);
+    coefficients[L + 1][1] = moved_im.scale(next);
 }
 
 /// Eq. 6 with the skid velocity and its first two time derivatives as states,
