@@ -226,9 +226,10 @@ impl ActuatedUnicycle {
         for l in 0..K - 1 {
             let next = 1.0 / (l + 1) as f64;
             let [.., v, w] = coefficients[l];
-            let (dv, dw) = if l == 0 { (u[0] - v, u[1] - w) } else { (-v, -w) };
-            coefficients[l + 1][3] = dv.scale(gain * next);
-            coefficients[l + 1][4] = dw.scale(gain * next);
+            // -x y = x (-y): the sign of v_{l+1} goes into the factor
+            let (dv, dw, factor) = if l == 0 { (u[0] - v, u[1] - w, gain) } else { (v, w, -(gain * next)) };
+            coefficients[l + 1][3] = dv.scale(factor);
+            coefficients[l + 1][4] = dw.scale(factor);
             coefficients[l + 1][2] = w.scale(next);
         }
     }
@@ -271,7 +272,7 @@ fn turn_and_position_coefficient<R: Ring, const K: usize, const L: usize>(
         moved_im = moved_im + v * e_im;
     }
     // i (re + i im) = -im + i re
-    turn[L + 1] = ((-im).scale(next), re.scale(next));
+    turn[L + 1] = (im.scale(-next), re.scale(next));
     coefficients[L + 1][0] = moved_re.scale(next);
     coefficients[L + 1][1] = moved_im.scale(next);
 }
