@@ -11,7 +11,7 @@
 use crate::error::Error;
 use crate::model::{ActuatedUnicycle, SkiddingUnicycle};
 use crate::ring::{Dual, Dual2, Ring};
-use crate::taylor::{taylor_map_of_order, TaylorMapFn};
+use crate::taylor::{composed_taylor_map_of_order, ComposedMapFn};
 
 /// The law's state: pose and wheel speeds.
 pub type LawState = [f64; 5];
@@ -27,17 +27,17 @@ pub fn substeps_for(period: f64, tau: f64) -> usize {
 /// The maps of one model, for values, first and second derivatives in the input.
 #[derive(Clone, Copy, Debug)]
 struct Maps<M, const N: usize> {
-    value: TaylorMapFn<M, f64, N, 2>,
-    first: TaylorMapFn<M, Dual<2>, N, 2>,
-    second: TaylorMapFn<M, Dual2, N, 2>,
+    value: ComposedMapFn<M, f64, N, 2>,
+    first: ComposedMapFn<M, Dual<2>, N, 2>,
+    second: ComposedMapFn<M, Dual2, N, 2>,
 }
 
 impl<M: crate::model::ControlAffineModel<N, 2>, const N: usize> Maps<M, N> {
     fn of_order(order: usize) -> Result<Self, Error> {
         Ok(Self {
-            value: taylor_map_of_order(order)?,
-            first: taylor_map_of_order(order)?,
-            second: taylor_map_of_order(order)?,
+            value: composed_taylor_map_of_order(order)?,
+            first: composed_taylor_map_of_order(order)?,
+            second: composed_taylor_map_of_order(order)?,
         })
     }
 }
@@ -45,34 +45,34 @@ impl<M: crate::model::ControlAffineModel<N, 2>, const N: usize> Maps<M, N> {
 /// A number type the maps run on: plain values or dual numbers in the input.
 pub trait MapRing: Ring {
     /// The kinematic map for this ring.
-    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2>;
+    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2>;
     /// The lagged map for this ring, if the wheels lag.
-    fn lagged(maps: &Dynamics) -> Option<TaylorMapFn<ActuatedUnicycle, Self, 5, 2>>;
+    fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>>;
 }
 
 impl MapRing for f64 {
-    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2> {
+    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2> {
         maps.kinematic.value
     }
-    fn lagged(maps: &Dynamics) -> Option<TaylorMapFn<ActuatedUnicycle, Self, 5, 2>> {
+    fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>> {
         maps.lagged.map(|(_, _, m)| m.value)
     }
 }
 
 impl MapRing for Dual<2> {
-    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2> {
+    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2> {
         maps.kinematic.first
     }
-    fn lagged(maps: &Dynamics) -> Option<TaylorMapFn<ActuatedUnicycle, Self, 5, 2>> {
+    fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>> {
         maps.lagged.map(|(_, _, m)| m.first)
     }
 }
 
 impl MapRing for Dual2 {
-    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2> {
+    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2> {
         maps.kinematic.second
     }
-    fn lagged(maps: &Dynamics) -> Option<TaylorMapFn<ActuatedUnicycle, Self, 5, 2>> {
+    fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>> {
         maps.lagged.map(|(_, _, m)| m.second)
     }
 }
@@ -108,12 +108,9 @@ impl Dynamics {
     #[inline]
     pub fn advance<R: MapRing>(&self, x: &[R; 5], u: &[R; 2], eta: R) -> [R; 5] {
         match (self.lagged, R::lagged(self)) {
-            (Some((model, substeps, _)), Some(map)) => {
-                let h = self.period / substeps as f64;
-                (0..substeps).fold(*x, |state, _| map(&model, &state, u, eta, h))
-            }
+            (Some((model, substeps, _)), Some(map)) => map(&model, x, u, eta, self.period, substeps),
             _ => {
-                let pose = R::kinematic(self)(&SkiddingUnicycle, &[x[0], x[1], x[2]], u, eta, self.period);
+                let pose = R::kinematic(self)(&SkiddingUnicycle, &[x[0], x[1], x[2]], u, eta, self.period, 1);
                 [pose[0], pose[1], pose[2], u[0], u[1]]
             }
         }

@@ -149,6 +149,48 @@ where
     by_order!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20)
 }
 
+/// `substeps` maps [`taylor_map`] over `period / substeps` each, one after the other: eq. 8-11
+/// over the shorter period, composed (`Phi_T = Phi_h o .. o Phi_h`, `h = T / n`), in one call.
+pub fn composed_taylor_map<M, R, const N: usize, const A: usize, const K: usize>(
+    model: &M,
+    x: &[R; N],
+    u: &[R; A],
+    eta: R,
+    period: f64,
+    substeps: usize,
+) -> [R; N]
+where
+    M: ControlAffineModel<N, A>,
+    R: Ring,
+{
+    let h = period / substeps as f64;
+    (0..substeps).fold(*x, |state, _| taylor_map::<M, R, N, A, K>(model, &state, u, eta, h))
+}
+
+/// A [`composed_taylor_map`] with its order fixed, chosen at run time by
+/// [`composed_taylor_map_of_order`].
+pub type ComposedMapFn<M, R, const N: usize, const A: usize> =
+    fn(&M, &[R; N], &[R; A], R, f64, usize) -> [R; N];
+
+/// As [`taylor_map_of_order`], for [`composed_taylor_map`].
+pub fn composed_taylor_map_of_order<M, R, const N: usize, const A: usize>(
+    order: usize,
+) -> Result<ComposedMapFn<M, R, N, A>, Error>
+where
+    M: ControlAffineModel<N, A>,
+    R: Ring,
+{
+    macro_rules! by_order {
+        ($($m:literal)*) => {
+            match order {
+                $( $m => Ok(composed_taylor_map::<M, R, N, A, { $m + 1 }> as ComposedMapFn<M, R, N, A>), )*
+                _ => Err(order_error(order)),
+            }
+        };
+    }
+    by_order!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20)
+}
+
 /// As [`taylor_map_of_order`], for [`taylor_map_by_jets`].
 pub fn taylor_map_by_jets_of_order<M, R, const N: usize, const A: usize>(
     order: usize,
