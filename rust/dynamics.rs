@@ -11,7 +11,7 @@
 use crate::error::Error;
 use crate::model::{ActuatedUnicycle, SkiddingUnicycle};
 use crate::ring::{Dual, Dual2, Ring};
-use crate::taylor::{composed_taylor_map_of_order, ComposedMapFn};
+use crate::taylor::{composed_taylor_map_of_order, taylor_map_of_order, ComposedMapFn, TaylorMapFn};
 
 /// The law's state: pose and wheel speeds.
 pub type LawState = [f64; 5];
@@ -24,15 +24,40 @@ pub fn substeps_for(period: f64, tau: f64) -> usize {
     (period / (MAX_SUBSTEP_OVER_LAG * tau)).ceil().max(1.0) as usize
 }
 
-/// The maps of one model, for values, first and second derivatives in the input.
+/// One map on each ring the law runs it on: for values, first and second derivatives in the
+/// input.
 #[derive(Clone, Copy, Debug)]
-struct Maps<M, const N: usize> {
-    value: ComposedMapFn<M, f64, N, 2>,
-    first: ComposedMapFn<M, Dual<2>, N, 2>,
-    second: ComposedMapFn<M, Dual2, N, 2>,
+struct Maps<V, F, S> {
+    value: V,
+    first: F,
+    second: S,
 }
 
-impl<M: crate::model::ControlAffineModel<N, 2>, const N: usize> Maps<M, N> {
+/// The ideal wheels' map: one period of eq. 6.
+type KinematicMaps = Maps<
+    TaylorMapFn<SkiddingUnicycle, f64, 3, 2>,
+    TaylorMapFn<SkiddingUnicycle, Dual<2>, 3, 2>,
+    TaylorMapFn<SkiddingUnicycle, Dual2, 3, 2>,
+>;
+
+/// The lagged wheels' map: its substeps composed.
+type LaggedMaps = Maps<
+    ComposedMapFn<ActuatedUnicycle, f64, 5, 2>,
+    ComposedMapFn<ActuatedUnicycle, Dual<2>, 5, 2>,
+    ComposedMapFn<ActuatedUnicycle, Dual2, 5, 2>,
+>;
+
+impl KinematicMaps {
+    fn of_order(order: usize) -> Result<Self, Error> {
+        Ok(Self {
+            value: taylor_map_of_order(order)?,
+            first: taylor_map_of_order(order)?,
+            second: taylor_map_of_order(order)?,
+        })
+    }
+}
+
+impl LaggedMaps {
     fn of_order(order: usize) -> Result<Self, Error> {
         Ok(Self {
             value: composed_taylor_map_of_order(order)?,
@@ -45,13 +70,13 @@ impl<M: crate::model::ControlAffineModel<N, 2>, const N: usize> Maps<M, N> {
 /// A number type the maps run on: plain values or dual numbers in the input.
 pub trait MapRing: Ring {
     /// The kinematic map for this ring.
-    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2>;
+    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2>;
     /// The lagged map for this ring, if the wheels lag.
     fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>>;
 }
 
 impl MapRing for f64 {
-    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2> {
+    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2> {
         maps.kinematic.value
     }
     fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>> {
@@ -60,7 +85,7 @@ impl MapRing for f64 {
 }
 
 impl MapRing for Dual<2> {
-    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2> {
+    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2> {
         maps.kinematic.first
     }
     fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>> {
@@ -69,7 +94,7 @@ impl MapRing for Dual<2> {
 }
 
 impl MapRing for Dual2 {
-    fn kinematic(maps: &Dynamics) -> ComposedMapFn<SkiddingUnicycle, Self, 3, 2> {
+    fn kinematic(maps: &Dynamics) -> TaylorMapFn<SkiddingUnicycle, Self, 3, 2> {
         maps.kinematic.second
     }
     fn lagged(maps: &Dynamics) -> Option<ComposedMapFn<ActuatedUnicycle, Self, 5, 2>> {
@@ -81,9 +106,9 @@ impl MapRing for Dual2 {
 #[derive(Clone, Copy, Debug)]
 pub struct Dynamics {
     period: f64,
-    kinematic: Maps<SkiddingUnicycle, 3>,
+    kinematic: KinematicMaps,
     /// The lagged model, its substep count and its maps.
-    lagged: Option<(ActuatedUnicycle, usize, Maps<ActuatedUnicycle, 5>)>,
+    lagged: Option<(ActuatedUnicycle, usize, LaggedMaps)>,
 }
 
 impl Dynamics {
@@ -92,11 +117,11 @@ impl Dynamics {
     pub fn new(order: usize, period: f64, wheel_lag: Option<f64>) -> Result<Self, Error> {
         let lagged = match wheel_lag {
             Some(tau) if tau > 0.0 => {
-                Some((ActuatedUnicycle { tau }, substeps_for(period, tau), Maps::of_order(order)?))
+                Some((ActuatedUnicycle { tau }, substeps_for(period, tau), LaggedMaps::of_order(order)?))
             }
             _ => None,
         };
-        Ok(Self { period, kinematic: Maps::of_order(order)?, lagged })
+        Ok(Self { period, kinematic: KinematicMaps::of_order(order)?, lagged })
     }
 
     /// Whether the wheels lag in the model.
@@ -110,7 +135,7 @@ impl Dynamics {
         match (self.lagged, R::lagged(self)) {
             (Some((model, substeps, _)), Some(map)) => map(&model, x, u, eta, self.period, substeps),
             _ => {
-                let pose = R::kinematic(self)(&SkiddingUnicycle, &[x[0], x[1], x[2]], u, eta, self.period, 1);
+                let pose = R::kinematic(self)(&SkiddingUnicycle, &[x[0], x[1], x[2]], u, eta, self.period);
                 [pose[0], pose[1], pose[2], u[0], u[1]]
             }
         }
