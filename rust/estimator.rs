@@ -333,7 +333,7 @@ impl SkidEstimator {
         z[4] = z[4].clamp(-s.eta_rate_max, s.eta_rate_max);
         z[ODOMETRY_SCALE] = z[ODOMETRY_SCALE].clamp(-ODOMETRY_SCALE_MAX, ODOMETRY_SCALE_MAX);
         if with_position {
-            self.reliance = self.consistency.update(nis, z[3], self.covariance[3][3], s.rho, s.period);
+            self.reliance = self.consistency.update(nis, z[3], z[4], self.covariance[3][3], s.rho, s.period);
             self.reacquire_if_lost(nis);
         }
         self.state = Some(z);

@@ -12,6 +12,19 @@
 //! Mean absolute values (a Gaussian's `E|x| = sigma sqrt(2/pi)`) and an exponential memory
 //! make both robust and cheap; a value more than [`OUTLIER_FACTOR`] times the running mean is
 //! clipped, so one jump of the skid or one bad fix does not inflate them.
+//!
+//! The heading's second difference is robust to a yaw error of the motion that changes
+//! slowly, not to one that changes from period to period: a robot on soft tyres whose yaw
+//! jitters against its odometry, or winds up and rings over a second. Taken for noise, such
+//! an error makes the filter smooth a noise-free heading with a biased odometry (measured on
+//! MuJoCo robots: a noise-free heading learned as 0.4-2.6 deg of noise, the filtered heading up
+//! to 3 deg off the fix, tracking worse than with no filter). Noise and motion differ in how
+//! consecutive residuals move together: white noise `n` gives `d_k` and `d_{k-1}` the
+//! covariance `-sigma^2` (they share `n_{k-1}` with opposite signs), a white yaw error none, a
+//! smooth one a positive one. So `-Cov(d_k, d_{k-1})` about the residual's running mean is
+//! `sigma^2` under white noise and less under any yaw error: the heading noise learned is the
+//! smaller of it (plus two standard errors, so that chance alone does not lower it) and the
+//! second difference's, never below zero.
 
 use core::f64::consts::PI;
 
@@ -39,6 +52,11 @@ pub struct NoiseFloor {
     mean_abs: [f64; 2],
     /// Running means of `d^2`: along the track, heading.
     mean_square: [f64; 2],
+    /// Running mean of the heading's residual.
+    mean_heading_residual: f64,
+    /// Running means of the product of consecutive heading residuals about their running
+    /// mean, and of its square.
+    heading_lag: [f64; 2],
     count: u32,
 }
 
@@ -61,6 +79,8 @@ impl NoiseFloor {
             last_residual: None,
             mean_abs: [0.0; 2],
             mean_square: [0.0; 2],
+            mean_heading_residual: 0.0,
+            heading_lag: [0.0; 2],
             count: 0,
         }
     }
@@ -93,6 +113,18 @@ impl NoiseFloor {
                 for (mean, value) in self.mean_square.iter_mut().zip(squares) {
                     *mean += rate(MOTION_MEMORY_PERIODS) * (value - *mean);
                 }
+                let centred = [residual[2], last_residual[2]].map(|d| d - self.mean_heading_residual);
+                // within OUTLIER_FACTOR^2 times the 2 sigma^2 white noise gives the product
+                let limit = OUTLIER_FACTOR * OUTLIER_FACTOR * 2.0 * self.second_difference_variance(1);
+                let product = centred[0] * centred[1];
+                let product = if self.count > WARM_UP { product.clamp(-limit, limit) } else { product };
+                for (mean, value) in self.heading_lag.iter_mut().zip([product, product * product]) {
+                    *mean += rate(NOISE_MEMORY_PERIODS) * (value - *mean);
+                }
+                self.mean_heading_residual +=
+                    rate(MOTION_MEMORY_PERIODS) * (residual[2] - self.mean_heading_residual);
+            } else {
+                self.mean_heading_residual = residual[2];
             }
             self.last_residual = Some(residual);
         }
@@ -111,14 +143,29 @@ impl NoiseFloor {
         }
     }
 
-    /// The noise learned so far (the prior during the warm-up).
+    /// `sigma^2` from the second differences' mean absolute value, of the position (`0`) or
+    /// the heading (`1`): `E|n_k - 2 n_{k-1} + n_{k-2}| = sigma sqrt(6) sqrt(2 / pi)`.
+    fn second_difference_variance(&self, channel: usize) -> f64 {
+        let sigma = self.mean_abs[channel] / (6.0 * 2.0 / PI).sqrt();
+        sigma * sigma
+    }
+
+    /// The noise learned so far (the prior during the warm-up): the position's from its second
+    /// differences, the heading's `sigma^2` the smaller of its second difference's and
+    /// `-Cov(d_k, d_{k-1})` plus two standard errors (over at most [`NOISE_MEMORY_PERIODS`]
+    /// products), so that only a covariance clearly above white noise's lowers it.
     pub fn learned(&self) -> LearnedNoise {
         if self.count < WARM_UP {
             return LearnedNoise { position: self.prior_position, heading: self.prior_heading };
         }
-        // E|n_k - 2 n_{k-1} + n_{k-2}| = sigma sqrt(6) sqrt(2 / pi)
-        let scale = (6.0 * 2.0 / PI).sqrt();
-        LearnedNoise { position: self.mean_abs[0] / scale, heading: self.mean_abs[1] / scale }
+        let [covariance, square] = self.heading_lag;
+        let samples = (self.count as f64).min(NOISE_MEMORY_PERIODS);
+        let standard_error = ((square - covariance * covariance).max(0.0) / samples).sqrt();
+        let white = 2.0 * standard_error - covariance;
+        LearnedNoise {
+            position: self.second_difference_variance(0).sqrt(),
+            heading: white.clamp(0.0, self.second_difference_variance(1)).sqrt(),
+        }
     }
 }
 
@@ -160,6 +207,36 @@ mod tests {
         let [along, heading] = floor.mean_squares();
         assert!(along < 3.0 * 2.0 * 0.005f64.powi(2), "{along}");
         assert!(heading < 3.0 * 2.0 * 0.01f64.powi(2), "{heading}");
+    }
+
+    #[test]
+    fn a_yaw_that_jitters_against_the_odometry_is_not_learned_as_heading_noise() {
+        // a robot on a circle, exact fixes, whose yaw over each period departs from its
+        // odometry by a smooth wobble (0.02 rad, 1.3 s) plus a white jitter (0.005 rad)
+        let (v, w, period) = (0.4, 0.3, 0.1);
+        let mut floor = NoiseFloor::new(0.002, 0.003);
+        let mut jitter = Gaussian(3);
+        let mut theta: f64 = 0.0;
+        let mut learned = floor.learned();
+        for k in 0..600 {
+            let t = period * k as f64;
+            let pose = [v / w * theta.sin(), v / w * (1.0 - theta.cos()), theta];
+            learned = floor.observe(&pose, (k > 0).then_some(&[v, w]), period);
+            theta += w * period + 0.02 * (4.8 * t).sin() + 0.005 * jitter.sample();
+        }
+        // far less than the second difference alone reads, which is all motion here
+        let second_difference = floor.second_difference_variance(1).sqrt();
+        assert!(second_difference > 0.003, "{second_difference}");
+        assert!(learned.heading < 0.5 * second_difference, "{learned:?} against {second_difference}");
+        // white measurement noise of the heading is still learned as such
+        let mut floor = NoiseFloor::new(0.002, 0.003);
+        let mut noise = Gaussian(11);
+        for k in 0..2000 {
+            let theta = w * period * k as f64;
+            let pose = [v / w * theta.sin(), v / w * (1.0 - theta.cos()), theta + 0.01 * noise.sample()];
+            learned = floor.observe(&pose, (k > 0).then_some(&[v, w]), period);
+        }
+        assert!((learned.heading / 0.01 - 1.0).abs() < 0.2, "{learned:?}");
     }
 
     #[test]

@@ -16,6 +16,7 @@ Points the contract leaves open, and the reading taken here:
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
@@ -46,6 +47,8 @@ RECOVERY, SIGNIFICANCE = 2.0, 3.0
 #: White noise n gives second differences of variance 6 sigma^2, and E|x| = s sqrt(2 / pi)
 #: for a normal x of std s: E|n_k - 2 n_{k-1} + n_{k-2}| = sigma sqrt(12 / pi).
 MEAN_ABS_SECOND_DIFFERENCE = math.sqrt(12.0 / math.pi)
+#: The skid's frequency [rad/s] above which the law leaves it out.
+SKID_BANDWIDTH = 2.0
 #: The odometry's scale error s (ESTIMATOR "State and settings"): its prior deviation, its
 #: random walk [1 / sqrt(s)] and its bound.
 SCALE_PRIOR, SCALE_WALK, SCALE_MAX = 0.04, 0.01, 0.2
@@ -202,6 +205,9 @@ class NoiseFloor:
     count: int = 0
     mean_position: float = 0.0  # A [m]
     mean_heading: float = 0.0  # B [rad]
+    mean_heading_residual: float = 0.0  # D [rad]
+    lag_heading: float = 0.0  # C [rad^2]
+    lag_square_heading: float = 0.0  # Q [rad^4]
     square_along: float = 0.0  # S_along [m^2]
     square_heading: float = 0.0  # S_heading [rad^2]
 
@@ -214,6 +220,7 @@ class NoiseFloor:
         d = odometry_residual(previous, measured, u, self.T)
         last, self.residual = self.residual, d
         if last is None:
+            self.mean_heading_residual = d[2]
             return
         self.count += 1
         a = (abs(d[0] - last[0]) + abs(d[1] - last[1])) / 2.0
@@ -225,6 +232,16 @@ class NoiseFloor:
         self.mean_heading += running_rate(self.count, 33) * (b - self.mean_heading)
         self.square_along += running_rate(self.count, 10) * (d[0] ** 2 - self.square_along)
         self.square_heading += running_rate(self.count, 10) * (d[2] ** 2 - self.square_heading)
+        c = (d[2] - self.mean_heading_residual) * (last[2] - self.mean_heading_residual)
+        if self.count > 5:
+            limit = 32.0 * (self.mean_heading / MEAN_ABS_SECOND_DIFFERENCE) ** 2
+            c = clamp(c, -limit, limit)
+        rate = running_rate(self.count, 33)
+        self.lag_heading += rate * (c - self.lag_heading)
+        self.lag_square_heading += rate * (c**2 - self.lag_square_heading)
+        self.mean_heading_residual += running_rate(self.count, 10) * (
+            d[2] - self.mean_heading_residual
+        )
 
     @property
     def learned(self) -> bool:
@@ -238,10 +255,15 @@ class NoiseFloor:
         return self.mean_position / MEAN_ABS_SECOND_DIFFERENCE
 
     def heading_noise(self) -> float:
-        """The learned sigma_h [rad]: B / sqrt(12 / pi), the prior before."""
+        """The learned sigma_h [rad]: sqrt(clamp(2 E - C, 0, (B / sqrt(12 / pi))^2)) with the
+        standard error E = sqrt(max(Q - C^2, 0) / min(count, 33)), the prior before."""
         if not self.learned:
             return PRIOR_HEADING_NOISE
-        return self.mean_heading / MEAN_ABS_SECOND_DIFFERENCE
+        second = (self.mean_heading / MEAN_ABS_SECOND_DIFFERENCE) ** 2
+        standard_error = math.sqrt(
+            max(self.lag_square_heading - self.lag_heading**2, 0.0) / min(self.count, 33)
+        )
+        return math.sqrt(clamp(2.0 * standard_error - self.lag_heading, 0.0, second))
 
     def slip_squares(self) -> tuple[float, float]:
         """(S_along, S_heading), zero before the priors are replaced."""
@@ -363,6 +385,7 @@ class ReferenceEstimator:
     mean_nis: float = 0.0  # N
     trust: float = 1.0
     skid_power: float = 0.0  # W [m^2/s^2]
+    skid_rate_power: float = 0.0  # W_rate [m^2/s^4]
     skid_weight: float = 1.0  # until the first correction with a fix (ESTIMATOR "First call")
     far_off_fixes: int = 0  # fixes in a row with NIS > 20 (ESTIMATOR "Re-acquiring")
 
@@ -435,9 +458,13 @@ class ReferenceEstimator:
         self.trust = target if target < self.trust else recovered
         eta = self.z[3]
         bound = clamp((cfg.rho - abs(eta)) / (cfg.rho / 4.0), 0.0, 1.0)
-        self.skid_power += min(cfg.T / SIGNIFICANCE, 1.0) * (eta**2 - self.skid_power)
+        memory = min(cfg.T / SIGNIFICANCE, 1.0)
+        self.skid_power += memory * (eta**2 - self.skid_power)
+        self.skid_rate_power += memory * (self.z[4] ** 2 - self.skid_rate_power)
         x = self.skid_power / self.P[3, 3]
-        self.skid_weight = self.trust * bound * x / (x + 4.0)
+        omega_squared = self.skid_rate_power / max(self.skid_power, sys.float_info.min)
+        slow = 1.0 / (1.0 + (omega_squared / SKID_BANDWIDTH**2) ** 2)
+        self.skid_weight = self.trust * bound * x / (x + 4.0) * slow
 
     def step(self, measured, u=None, has_position: bool = True) -> Estimate:
         """One update with the measured pose, the odometry of the last period (None at the

@@ -166,10 +166,13 @@ def test_the_imu_reaches_the_estimator_and_its_noise_is_told() -> None:
     told = config.with_changes({"estimator": {"accel_noise": 0.05}})
     assert controller_arguments(told)["accel_noise"] == 0.05
     # with use_imu = false the same readings change nothing: the run is the position-only one
+    # (in the Python loop too: the Rust loop's runs are held to it in tests/test_closed_loop.py
+    # to rounding, not to the bit)
     short = {"sim": {"duration": 12.0}, "metrics": {"settle_time": 1.0}}
     off = simulate(config.with_changes({**short, "estimator": {"use_imu": False}}))
     on = simulate(config.with_changes(short))
-    plain = simulate(base.with_changes(short))
+    position_only = base.with_changes(short)
+    plain = simulate(position_only, MacTracking.from_config(position_only))
     assert np.array_equal(off.control, plain.control)
     assert not np.array_equal(on.control, plain.control)
 

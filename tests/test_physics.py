@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 mujoco = pytest.importorskip("mujoco", reason="MuJoCo comes with the physics extra")
 
@@ -130,6 +132,8 @@ def test_bad_build_and_friction_name_the_argument() -> None:
         RobotBuild(body_mass_kg=0.0)
     with pytest.raises(ConfigError, match="body_inertia_kg_m2"):
         RobotBuild(body_inertia_kg_m2=(0.1, 0.1))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"body_inertia_kg_m2 = \(0.01, 0.02, 0.04\)"):
+        RobotBuild(body_inertia_kg_m2=(0.01, 0.02, 0.04))  # no rigid body: 0.04 > 0.01 + 0.02
     with pytest.raises(ConfigError, match="friction"):
         robot_mjcf(robot, RobotBuild(), -0.1)
     with pytest.raises(ConfigError, match="caster_offset_m"):
@@ -138,6 +142,28 @@ def test_bad_build_and_friction_name_the_argument() -> None:
         MujocoPlant(scenario_config("fig8-noslip"), 1.0, RobotBuild(timestep_s=0.003))
     with pytest.raises(ConfigError, match="friction"):
         RobotBuild().grip_acceleration(robot, 0.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    wheel_radius=st.floats(0.02, 0.2),
+    wheel_mass_kg=st.floats(0.05, 2.0),
+    flat_chassis=st.booleans(),
+)
+def test_every_wheel_and_a_flat_chassis_build_a_model(
+    wheel_radius: float, wheel_mass_kg: float, flat_chassis: bool
+) -> None:
+    # a thin disc's axial inertia is exactly twice its diametral, a flat plate's normal axis the
+    # sum of the other two: the edge of the triangle inequality MuJoCo checks on each body
+    robot = config_from_dict({"robot": {"wheel_radius": wheel_radius}}).robot
+    inertia = (0.0493, 0.0907, 0.0493 + 0.0907) if flat_chassis else (0.0493, 0.0907, 0.1315)
+    build = RobotBuild(
+        wheel_mass_kg=wheel_mass_kg, caster_radius_m=0.015, body_inertia_kg_m2=inertia
+    )
+    model = mujoco.MjModel.from_xml_string(robot_mjcf(robot, build, 1.0))
+    wheel = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "wheel_left")
+    axial = 0.5 * wheel_mass_kg * wheel_radius**2
+    assert model.body_inertia[wheel][1] == pytest.approx(axial, rel=1e-5)
 
 
 # --------------------------------------------------------------------------- skid measurement

@@ -78,6 +78,12 @@ class RobotBuild:
             ):
                 expected = "3 numbers > 0" if f.name == "body_inertia_kg_m2" else "a number > 0"
                 raise ConfigError(f"{f.name} = {value!r}: expected {expected}")
+        ixx, iyy, izz = self.body_inertia_kg_m2
+        if max(ixx, iyy, izz) > 0.5 * (ixx + iyy + izz):
+            raise ConfigError(
+                f"body_inertia_kg_m2 = {self.body_inertia_kg_m2!r}: expected the principal "
+                "inertias of a rigid body, each at most the sum of the other two [kg m^2]"
+            )
         if self.contact_time_constant_s < 2.0 * self.timestep_s:
             raise ConfigError(
                 f"contact_time_constant_s = {self.contact_time_constant_s}: expected at least "
@@ -160,8 +166,10 @@ def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float, imu: bool
             f"= {r} [m]"
         )
     ixx, iyy, izz = build.body_inertia_kg_m2
-    wheel_axial = 0.5 * build.wheel_mass_kg * r**2
-    wheel_diametral = 0.25 * build.wheel_mass_kg * r**2
+    # a thin disc, axial = 2 x diametral: the edge of the triangle inequality MuJoCo checks,
+    # which both rounded to 6 digits can cross; the diametral is half the axial as written
+    wheel_axial = float(f"{0.5 * build.wheel_mass_kg * r**2:.6g}")
+    wheel_diametral = 0.5 * wheel_axial
     kv = build.wheel_damping(r)
     torque = build.wheel_torque_max_nm
     caster_z = build.caster_radius_m - r
@@ -169,7 +177,7 @@ def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float, imu: bool
         f"""      <body name="wheel_{side}" pos="0 {sign * half:.6g} 0">
         <joint name="wheel_{side}" type="hinge" axis="0 1 0"/>
         <inertial pos="0 0 0" mass="{build.wheel_mass_kg:.6g}"
-                  diaginertia="{wheel_diametral:.6g} {wheel_axial:.6g} {wheel_diametral:.6g}"/>
+                  diaginertia="{wheel_diametral!r} {wheel_axial!r} {wheel_diametral!r}"/>
         <geom name="tyre_{side}" type="sphere" size="{r:.6g}" condim="3"/>
       </body>"""
         for side, sign in (("left", 1.0), ("right", -1.0))
@@ -195,7 +203,7 @@ def robot_mjcf(robot: RobotConfig, build: RobotBuild, friction: float, imu: bool
     <body name="base" pos="0 0 {r:.6g}">
       <freejoint name="base"/>
       <inertial pos="{com:.6g} 0 {build.com_height_m:.6g}" mass="{build.body_mass_kg:.6g}"
-                diaginertia="{ixx:.6g} {iyy:.6g} {izz:.6g}"/>
+                diaginertia="{ixx!r} {iyy!r} {izz!r}"/>
       <geom name="caster" type="sphere" size="{build.caster_radius_m:.6g}"
             pos="{build.caster_offset_m:.6g} 0 {caster_z:.6g}" condim="1" priority="2"/>
 {wheels}{site}
