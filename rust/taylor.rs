@@ -126,6 +126,20 @@ fn taylor_pass<M, R, const N: usize, const A: usize, const J: usize>(
     }
 }
 
+/// `Ok(map::<M, R, N, A, { order + 1 }> as FnType)` for the `order` asked (`1..=MAX_ORDER`),
+/// else the order's error: the one list of the orders the maps are built for.
+macro_rules! map_of_order {
+    ($order:expr, $map:ident, $fn_type:ty) => {
+        map_of_order!(@arms $order, $map, $fn_type, 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20)
+    };
+    (@arms $order:expr, $map:ident, $fn_type:ty, $($m:literal)*) => {
+        match $order {
+            $( $m => Ok($map::<M, R, N, A, { $m + 1 }> as $fn_type), )*
+            _ => Err(order_error($order)),
+        }
+    };
+}
+
 /// A [`taylor_map`] with its order fixed, chosen at run time by [`taylor_map_of_order`].
 pub type TaylorMapFn<M, R, const N: usize, const A: usize> = fn(&M, &[R; N], &[R; A], R, f64) -> [R; N];
 
@@ -138,15 +152,7 @@ where
     M: ControlAffineModel<N, A>,
     R: Ring,
 {
-    macro_rules! by_order {
-        ($($m:literal)*) => {
-            match order {
-                $( $m => Ok(taylor_map::<M, R, N, A, { $m + 1 }> as TaylorMapFn<M, R, N, A>), )*
-                _ => Err(order_error(order)),
-            }
-        };
-    }
-    by_order!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20)
+    map_of_order!(order, taylor_map, TaylorMapFn<M, R, N, A>)
 }
 
 /// `substeps` maps [`taylor_map`] over `period / substeps` each, one after the other: eq. 8-11
@@ -180,15 +186,7 @@ where
     M: ControlAffineModel<N, A>,
     R: Ring,
 {
-    macro_rules! by_order {
-        ($($m:literal)*) => {
-            match order {
-                $( $m => Ok(composed_taylor_map::<M, R, N, A, { $m + 1 }> as ComposedMapFn<M, R, N, A>), )*
-                _ => Err(order_error(order)),
-            }
-        };
-    }
-    by_order!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20)
+    map_of_order!(order, composed_taylor_map, ComposedMapFn<M, R, N, A>)
 }
 
 /// As [`taylor_map_of_order`], for [`taylor_map_by_jets`].
@@ -199,15 +197,7 @@ where
     M: ControlAffineModel<N, A>,
     R: Ring,
 {
-    macro_rules! by_order {
-        ($($m:literal)*) => {
-            match order {
-                $( $m => Ok(taylor_map_by_jets::<M, R, N, A, { $m + 1 }> as TaylorMapFn<M, R, N, A>), )*
-                _ => Err(order_error(order)),
-            }
-        };
-    }
-    by_order!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20)
+    map_of_order!(order, taylor_map_by_jets, TaylorMapFn<M, R, N, A>)
 }
 
 fn order_error(order: usize) -> Error {
