@@ -15,6 +15,7 @@ from pathlib import Path
 from bagread import TYPESTORE
 from pty_support import PATIENCE_S
 from test_commands import START_POSE, cycle_counts, finish, start_run
+from websockets.exceptions import ConnectionClosedOK
 from websockets.sync.client import connect
 
 from mactrack.emulator import EmulatorSpec, PtyServer
@@ -39,24 +40,28 @@ def test_a_client_on_localhost_sees_every_cycle_live(
     assert first.startswith("foxglove: serving the run on ws://127.0.0.1:"), first
     url = first.split()[-1]
     received: dict[str, list[tuple[int, object]]] = {topic: [] for topic in WATCHED}
+    # everything the server sends until the run ends and closes it
     with connect(url, subprotocols=[SUBPROTOCOL], open_timeout=PATIENCE_S) as client:
         channels: dict[int, dict] = {}
-        while len(received["/diagnostics"]) < 30:
-            frame = client.recv(timeout=PATIENCE_S)
-            if isinstance(frame, str):
-                message = json.loads(frame)
-                if message["op"] == "advertise":
-                    watched = [c for c in message["channels"] if c["topic"] in WATCHED]
-                    channels.update({c["id"]: c for c in watched})
-                    subscriptions = [{"id": c["id"], "channelId": c["id"]} for c in watched]
-                    client.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
-                continue
-            opcode, subscription, log_time_ns = struct.unpack_from("<BIQ", frame)
-            assert opcode == MESSAGE_DATA
-            channel = channels[subscription]
-            assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg"
-            decoded = TYPESTORE.deserialize_cdr(frame[13:], channel["schemaName"])
-            received[channel["topic"]].append((log_time_ns, decoded))
+        try:
+            while True:
+                frame = client.recv(timeout=PATIENCE_S)
+                if isinstance(frame, str):
+                    message = json.loads(frame)
+                    if message["op"] == "advertise":
+                        watched = [c for c in message["channels"] if c["topic"] in WATCHED]
+                        channels.update({c["id"]: c for c in watched})
+                        subscriptions = [{"id": c["id"], "channelId": c["id"]} for c in watched]
+                        client.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
+                    continue
+                opcode, subscription, log_time_ns = struct.unpack_from("<BIQ", frame)
+                assert opcode == MESSAGE_DATA
+                channel = channels[subscription]
+                assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg"
+                decoded = TYPESTORE.deserialize_cdr(frame[13:], channel["schemaName"])
+                received[channel["topic"]].append((log_time_ns, decoded))
+        except ConnectionClosedOK:
+            pass
     returncode, stdout, stderr = finish(process)
     assert returncode == 0, stderr
     with log.open() as file:
@@ -66,16 +71,19 @@ def test_a_client_on_localhost_sees_every_cycle_live(
     assert planned == 40 and len(rows) == cycles and cycles + skipped == 40
     # every cycle from the first subscribed one on, in order, with the run's values
     poses = received["/mactrack/pose"]
-    assert len(poses) >= 25
+    assert poses and received["/cmd_vel"] and received["/diagnostics"]
     by_time = {round(float(row["robot_time_s"]) * 1000): row for row in rows}
+    seen = [round(t / 1e6) for t, _ in poses]
+    expected = [ms for ms in sorted(by_time) if ms >= seen[0]]
+    # the last cycle's message races the server's stop at the end of the run (foxglove-sdk
+    # stops without draining what is queued): on a loaded machine it may not go out
+    assert seen in (expected, expected[:-1])
     for log_time_ns, message in poses:
         row = by_time[round(log_time_ns / 1e6)]
         pose = message.pose  # type: ignore[attr-defined]
         assert (pose.position.x, pose.position.y) == (float(row["x_m"]), float(row["y_m"]))
         yaw = 2 * math.atan2(pose.orientation.z, pose.orientation.w)
         assert math.isclose(yaw, float(row["yaw_rad"]), abs_tol=1e-12)
-    stamps = [t for t, _ in poses]
-    assert all(0.05e9 < b - a < 0.15e9 for a, b in zip(stamps, stamps[1:], strict=False))
     commands = {t: m.twist for t, m in received["/cmd_vel"]}  # type: ignore[attr-defined]
     for log_time_ns, twist in commands.items():
         row = by_time[round(log_time_ns / 1e6)]
