@@ -40,28 +40,32 @@ def test_a_client_on_localhost_sees_every_cycle_live(
     assert first.startswith("foxglove: serving the run on ws://127.0.0.1:"), first
     url = first.split()[-1]
     received: dict[str, list[tuple[int, object]]] = {topic: [] for topic in WATCHED}
-    # everything the server sends until the run ends and closes it
+    # everything the server sends until the run ends and closes it, kept as it comes and
+    # decoded after: this process also serves the emulated robot, whose replies must not wait
+    channels: dict[int, dict] = {}
+    frames: list[bytes] = []
     with connect(url, subprotocols=[SUBPROTOCOL], open_timeout=PATIENCE_S) as client:
-        channels: dict[int, dict] = {}
         try:
             while True:
                 frame = client.recv(timeout=PATIENCE_S)
-                if isinstance(frame, str):
-                    message = json.loads(frame)
-                    if message["op"] == "advertise":
-                        watched = [c for c in message["channels"] if c["topic"] in WATCHED]
-                        channels.update({c["id"]: c for c in watched})
-                        subscriptions = [{"id": c["id"], "channelId": c["id"]} for c in watched]
-                        client.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
+                if isinstance(frame, bytes):
+                    frames.append(frame)
                     continue
-                opcode, subscription, log_time_ns = struct.unpack_from("<BIQ", frame)
-                assert opcode == MESSAGE_DATA
-                channel = channels[subscription]
-                assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg"
-                decoded = TYPESTORE.deserialize_cdr(frame[13:], channel["schemaName"])
-                received[channel["topic"]].append((log_time_ns, decoded))
+                message = json.loads(frame)
+                if message["op"] == "advertise":
+                    watched = [c for c in message["channels"] if c["topic"] in WATCHED]
+                    channels.update({c["id"]: c for c in watched})
+                    subscriptions = [{"id": c["id"], "channelId": c["id"]} for c in watched]
+                    client.send(json.dumps({"op": "subscribe", "subscriptions": subscriptions}))
         except ConnectionClosedOK:
             pass
+    for frame in frames:
+        opcode, subscription, log_time_ns = struct.unpack_from("<BIQ", frame)
+        assert opcode == MESSAGE_DATA
+        channel = channels[subscription]
+        assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg"
+        decoded = TYPESTORE.deserialize_cdr(frame[13:], channel["schemaName"])
+        received[channel["topic"]].append((log_time_ns, decoded))
     returncode, stdout, stderr = finish(process)
     assert returncode == 0, stderr
     with log.open() as file:
