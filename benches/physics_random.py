@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from mactrack.montecarlo import Study, apply_values, chunks, load_study, run_chunk
-from mactrack.physics.matrix import LOST_ERROR_M, WORSE_TOLERANCE_M
+from mactrack.physics.matrix import Verdict, run_lost
 
 FAMILIES = {
     "ahead": Path(__file__).with_name("physics-random-ahead.toml"),
@@ -64,7 +64,7 @@ def run_all(runs: int, processes: int) -> dict[tuple[str, str], list[dict[str, A
 
 @dataclass(frozen=True)
 class Pair:
-    """One draw run both ways."""
+    """One draw run both ways, judged as the physics check judges a case."""
 
     ignore: Mapping[str, Any]
     estimate: Mapping[str, Any]
@@ -76,24 +76,31 @@ class Pair:
             or self.ignore["sensors.heading_noise_deg"] > 0
         )
 
-    @staticmethod
-    def lost(row: Mapping[str, Any]) -> bool:
-        return bool(row["error"]) or not row["max_pos_settled"] <= LOST_ERROR_M
+    @property
+    def verdict(self) -> Verdict:
+        return Verdict(
+            f"run {self.ignore['run']}",
+            "on" if self.noisy else "off",
+            self.ignore["rms_pos_settled"],
+            self.estimate["rms_pos_settled"],
+            run_lost(self.ignore),
+            run_lost(self.estimate),
+        )
 
     @property
     def lost_where_ignore_holds(self) -> bool:
-        return self.lost(self.estimate) and not self.lost(self.ignore)
+        return self.verdict.estimate_lost and not self.verdict.ignore_lost
 
     @property
     def excess_m(self) -> float:
         """How much more error estimating leaves than ignoring [m]."""
-        return self.estimate["rms_pos_settled"] - self.ignore["rms_pos_settled"]
+        return self.verdict.estimate_m - self.verdict.ignore_m
 
     @property
     def worse(self) -> bool:
-        if self.lost(self.ignore) or self.lost(self.estimate):
-            return False
-        return self.excess_m > WORSE_TOLERANCE_M["on" if self.noisy else "off"]
+        """Worse beyond the tolerance where both held the path (a loss is counted as such)."""
+        v = self.verdict
+        return v.estimate_worse and not (v.ignore_lost or v.estimate_lost)
 
     def describe(self) -> str:
         r = self.ignore
@@ -134,8 +141,8 @@ def report(rows: Mapping[tuple[str, str], list[dict[str, Any]]], runs: int) -> s
         worse = sorted((p for p in pairs if p.worse), key=lambda p: p.excess_m)
         median = f"{worse[len(worse) // 2].excess_m * 1e3:.2f}" if worse else "-"
         lines.append(
-            f"| {family} | {runs} | {sum(Pair.lost(p.ignore) for p in pairs)} "
-            f"| {sum(Pair.lost(p.estimate) for p in pairs)} | {len(lost_here)} "
+            f"| {family} | {runs} | {sum(p.verdict.ignore_lost for p in pairs)} "
+            f"| {sum(p.verdict.estimate_lost for p in pairs)} | {len(lost_here)} "
             f"| {len(worse)} | {median} |"
         )
         notes += [f"- {family}, lost where ignoring holds: {p.describe()}" for p in lost_here]

@@ -115,7 +115,8 @@ impl NoiseFloor {
                 }
                 let centred = [residual[2], last_residual[2]].map(|d| d - self.mean_heading_residual);
                 // within OUTLIER_FACTOR^2 times the 2 sigma^2 white noise gives the product
-                let limit = OUTLIER_FACTOR * OUTLIER_FACTOR * 2.0 * self.second_difference_variance(1);
+                let sigma = self.second_difference_sigma(1);
+                let limit = OUTLIER_FACTOR * OUTLIER_FACTOR * 2.0 * (sigma * sigma);
                 let product = centred[0] * centred[1];
                 let product = if self.count > WARM_UP { product.clamp(-limit, limit) } else { product };
                 for (mean, value) in self.heading_lag.iter_mut().zip([product, product * product]) {
@@ -143,11 +144,10 @@ impl NoiseFloor {
         }
     }
 
-    /// `sigma^2` from the second differences' mean absolute value, of the position (`0`) or
+    /// `sigma` from the second differences' mean absolute value, of the position (`0`) or
     /// the heading (`1`): `E|n_k - 2 n_{k-1} + n_{k-2}| = sigma sqrt(6) sqrt(2 / pi)`.
-    fn second_difference_variance(&self, channel: usize) -> f64 {
-        let sigma = self.mean_abs[channel] / (6.0 * 2.0 / PI).sqrt();
-        sigma * sigma
+    fn second_difference_sigma(&self, channel: usize) -> f64 {
+        self.mean_abs[channel] / (6.0 * 2.0 / PI).sqrt()
     }
 
     /// The noise learned so far (the prior during the warm-up): the position's from its second
@@ -162,9 +162,10 @@ impl NoiseFloor {
         let samples = (self.count as f64).min(NOISE_MEMORY_PERIODS);
         let standard_error = ((square - covariance * covariance).max(0.0) / samples).sqrt();
         let white = 2.0 * standard_error - covariance;
+        let sigma = self.second_difference_sigma(1);
         LearnedNoise {
-            position: self.second_difference_variance(0).sqrt(),
-            heading: white.clamp(0.0, self.second_difference_variance(1)).sqrt(),
+            position: self.second_difference_sigma(0),
+            heading: white.clamp(0.0, sigma * sigma).sqrt(),
         }
     }
 }
@@ -225,7 +226,7 @@ mod tests {
             theta += w * period + 0.02 * (4.8 * t).sin() + 0.005 * jitter.sample();
         }
         // far less than the second difference alone reads, which is all motion here
-        let second_difference = floor.second_difference_variance(1).sqrt();
+        let second_difference = floor.second_difference_sigma(1);
         assert!(second_difference > 0.003, "{second_difference}");
         assert!(learned.heading < 0.5 * second_difference, "{learned:?} against {second_difference}");
         // white measurement noise of the heading is still learned as such

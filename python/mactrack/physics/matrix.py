@@ -209,13 +209,15 @@ def verdicts(runs: Sequence[Run]) -> list[Verdict]:
                 ignore["parameters"]["noise"],
                 ignore["rms_pos_settled"],
                 estimate["rms_pos_settled"],
-                _lost(ignore),
-                _lost(estimate),
+                run_lost(ignore),
+                run_lost(estimate),
             )
         )
     return result
 
 
-def _lost(row: Mapping[str, Any]) -> bool:
+def run_lost(row: Mapping[str, Any]) -> bool:
+    """Whether the run of ``row`` lost the path: an error of H above :data:`LOST_ERROR_M` after
+    the settle time, or none measured (a run that stopped)."""
     error = row["max_pos_settled"]
     return not (math.isfinite(error) and error <= LOST_ERROR_M)
