@@ -3,14 +3,15 @@ drawn at random (benches/physics-random-ahead.toml, benches/physics-random-behin
 the centre of mass ahead of or behind the axle, 10-80 ms wheel loops, soft to stiff tyres,
 torque limits, wheel radii and tracks, figure-eights of 1.5-3 m on 30-60 s laps, friction 1,
 0.3 or 0.1, 5 mm / 0.5 deg sensor noise or none), each draw run with MAC ignoring the skid and
-estimating it, given the geometry only. None of the robots is one of the repository's.
+estimating it, given the geometry only. None of the robots is one of the repository's. With
+``--imu`` every robot carries the IMU of docs/imu.md (:data:`IMU`), which the estimate fuses.
 
 Prints and writes (``--out``, markdown) per family the runs lost by each controller (an error
 of H above 100 mm after 10 s), those estimating loses where ignoring holds, and those where
 estimating leaves more than ignoring plus the tolerance of the physics check (0.05 mm
 noise-free, 0.3 mm with noise), with the worst of them.
 
-    python benches/physics_random.py [--runs 200] [--processes 2] [--out FILE]
+    python benches/physics_random.py [--runs 200] [--processes 2] [--imu] [--out FILE]
 """
 
 from __future__ import annotations
@@ -34,26 +35,41 @@ FAMILIES = {
 SKID_MODES = ("ignore", "estimate")
 #: Runs shipped to a worker together.
 CHUNK = 4
+#: The IMU of ``--imu``: ``[sensors.imu]`` of docs/imu.md's figures, biases included.
+IMU: Mapping[str, Any] = {
+    "accel_noise": 0.01,
+    "gyro_noise": 0.002,
+    "accel_bias": [0.03, -0.02],
+    "gyro_bias": 0.005,
+}
 
 
-def study(family: str, skid: str) -> Study:
-    """The family's study with the controller's skid mode set."""
+def study(family: str, skid: str, imu: bool = False) -> Study:
+    """The family's study with the controller's skid mode set, its robots with :data:`IMU`
+    when ``imu``."""
     base = load_study(FAMILIES[family])
-    return replace(base, base=apply_values(base.base, {"controller.skid": skid}))
+    data = apply_values(base.base, {"controller.skid": skid})
+    if imu:
+        data["sensors"]["imu"] = dict(IMU)
+    return replace(base, base=data)
 
 
-def _rows(family: str, skid: str, indices: Sequence[int]) -> list[dict[str, Any]]:
-    return run_chunk(study(family, skid), indices, 1)
+def _rows(family: str, skid: str, imu: bool, indices: Sequence[int]) -> list[dict[str, Any]]:
+    return run_chunk(study(family, skid, imu), indices, 1)
 
 
-def run_all(runs: int, processes: int) -> dict[tuple[str, str], list[dict[str, Any]]]:
+def run_all(
+    runs: int, processes: int, imu: bool = False
+) -> dict[tuple[str, str], list[dict[str, Any]]]:
     """Every family's runs in both skid modes, on ``processes`` workers, with a count."""
-    jobs = [(f, s, piece) for f in FAMILIES for s in SKID_MODES for piece in chunks(runs, CHUNK)]
+    jobs = [
+        (f, s, imu, piece) for f in FAMILIES for s in SKID_MODES for piece in chunks(runs, CHUNK)
+    ]
     rows: dict[tuple[str, str], list[dict[str, Any]]] = {}
     started, done, total = time.perf_counter(), 0, len(FAMILIES) * len(SKID_MODES) * runs
     with ProcessPoolExecutor(processes) as pool:
         results = pool.map(_rows, *zip(*jobs, strict=True))
-        for (family, skid, piece), chunk_rows in zip(jobs, results, strict=True):
+        for (family, skid, _, piece), chunk_rows in zip(jobs, results, strict=True):
             rows.setdefault((family, skid), []).extend(chunk_rows)
             done += len(piece)
             elapsed = time.perf_counter() - started
@@ -116,14 +132,24 @@ class Pair:
         )
 
 
-def report(rows: Mapping[tuple[str, str], list[dict[str, Any]]], runs: int) -> str:
+def report(
+    rows: Mapping[tuple[str, str], list[dict[str, Any]]], runs: int, imu: bool = False
+) -> str:
     """The markdown of the module docs."""
     lines = [
-        "# The randomized physics check",
+        "# The randomized physics check" + (", with an IMU" if imu else ""),
         "",
-        "Written by `python benches/physics_random.py` (docs/physics.md): robots drawn by",
+        f"Written by `python benches/physics_random.py{' --imu' if imu else ''}` "
+        "(docs/physics.md): robots drawn by",
         "benches/physics-random-ahead.toml and benches/physics-random-behind.toml, each draw run",
-        "with MAC ignoring and estimating the skid, given the geometry only. Lost: an error of H",
+        "with MAC ignoring and estimating the skid, given the geometry only"
+        + (
+            "; every robot carries the IMU of docs/imu.md (0.01 m/s^2, 0.002 rad/s, biases "
+            "[0.03, -0.02] m/s^2 and 0.005 rad/s), which the estimate fuses"
+            if imu
+            else ""
+        )
+        + ". Lost: an error of H",
         "above 100 mm after 10 s; worse: estimating leaves more than ignoring plus 0.05 mm",
         "(noise-free) or 0.3 mm (noisy), where neither is lost.",
         "",
@@ -154,9 +180,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=200, help="draws per family")
     parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument("--imu", action="store_true", help="give every robot an IMU")
     parser.add_argument("--out", type=Path, help="write the table here as markdown")
     args = parser.parse_args(argv)
-    text = report(run_all(args.runs, args.processes), args.runs)
+    text = report(run_all(args.runs, args.processes, args.imu), args.runs, args.imu)
     print(text)
     if args.out is not None:
         args.out.write_text(text, encoding="utf-8")

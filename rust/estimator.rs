@@ -28,7 +28,7 @@ mod covariance;
 use nalgebra::{SMatrix, SVector};
 
 use self::covariance::{joseph, propagate, scale_pose_and_scale, Covariance, Keep, ProcessNoise, Transition};
-use crate::consistency::{Consistency, Reliance};
+use crate::consistency::{Consistency, Reliance, SKID_BANDWIDTH, SKID_BANDWIDTH_WITH_IMU};
 use crate::error::{check_finite, Error};
 use crate::model::SkidAugmentedUnicycle;
 use crate::noise_floor::{LearnedNoise, NoiseFloor};
@@ -214,7 +214,7 @@ impl SkidEstimator {
             settings,
             constant_process_noise: q,
             noise_floor,
-            consistency: Consistency::default(),
+            consistency: Consistency::new(settings.rho, settings.period),
             state: None,
             covariance: [[0.0; STATES]; STATES],
             biases_coupled: false,
@@ -233,7 +233,7 @@ impl SkidEstimator {
     pub fn reset(&mut self) {
         self.state = None;
         self.noise_floor.reset();
-        self.consistency = Consistency::default();
+        self.consistency = Consistency::new(self.settings.rho, self.settings.period);
         self.learned = self.noise_floor.learned();
         self.reliance = Reliance::default();
         self.inconsistent_fixes = 0;
@@ -333,11 +333,34 @@ impl SkidEstimator {
         z[4] = z[4].clamp(-s.eta_rate_max, s.eta_rate_max);
         z[ODOMETRY_SCALE] = z[ODOMETRY_SCALE].clamp(-ODOMETRY_SCALE_MAX, ODOMETRY_SCALE_MAX);
         if with_position {
-            self.reliance = self.consistency.update(nis, z[3], z[4], self.covariance[3][3], s.rho, s.period);
+            let (nis, bandwidth) = match (imu, s.imu, moved) {
+                (Some(sample), Some(noise), Some(odometry)) => {
+                    (nis + self.yaw_shortfall_nis(sample, odometry, &noise, sh2), SKID_BANDWIDTH_WITH_IMU)
+                }
+                _ => (nis, SKID_BANDWIDTH),
+            };
+            self.reliance = self.consistency.update(nis, z[3], z[4], self.covariance[3][3], bandwidth);
             self.reacquire_if_lost(nis);
         }
         self.state = Some(z);
         Ok(self.estimate(&z, nis, [position_noise, heading_noise]))
+    }
+
+    /// The squared yaw shortfall of the wheels against the gyro, normalised: `d^2 / V` with
+    /// `d = (w_odometry - (gyro_z - b_g)) T` the heading by which the odometry's turn missed
+    /// the gyro's over the period, and `V = sigma_h^2 + P_theta + (sigma_g^2 + P_bg) T^2` its
+    /// variance when the wheels do not slip. Without an IMU the heading fix shows the odometry's
+    /// yaw error in the NIS; with one the filter turns by the gyro, so that a slide, a wheel
+    /// spin or a contact's wind-up fits the model, and the consistency monitor hears of it
+    /// only through this term (on MuJoCo robots drawn at random, fusing the IMU without it lost
+    /// 12 of 400 paths that ignoring the skid held, with it one; docs/imu.md).
+    fn yaw_shortfall_nis(&self, sample: &ImuSample, odometry: &[f64; 2], noise: &ImuNoise, sh2: f64) -> f64 {
+        let period = self.settings.period;
+        let gyro_rate = sample.gyro_z - self.state.map_or(0.0, |z| z[GYRO_BIAS]);
+        let shortfall = (odometry[1] - gyro_rate) * period;
+        let gyro_variance = noise.gyro_noise.powi(2) + self.covariance[GYRO_BIAS][GYRO_BIAS];
+        let variance = sh2 + self.covariance[2][2] + gyro_variance * period * period;
+        shortfall * shortfall / variance
     }
 
     /// Counts the fixes in a row far off the model; after [`REACQUIRE_S`] of them the skid's
@@ -709,6 +732,39 @@ mod tests {
         assert!((with_state[GYRO_BIAS] - 0.01).abs() < 2e-3, "gyro bias {}", with_state[GYRO_BIAS]);
         assert!((with_state[ACCEL_BIAS] - 0.03).abs() < 1e-2, "accel bias {}", with_state[ACCEL_BIAS]);
         assert!(with_error < 0.5 * without_error, "{with_error} vs {without_error}");
+    }
+
+    /// The trust after 20 s on a turn whose wheels say `odometry_turn` [rad/s] while the body,
+    /// seen by 5 mm / 0.5 deg fixes and an exact gyro, turns at 0.3 rad/s.
+    fn trust_with_a_gyro_when_the_wheels_turn_at(odometry_turn: f64) -> f64 {
+        let noisy = ControllerSettings {
+            position_noise: Some(0.005),
+            heading_noise_deg: Some(0.5),
+            ..Default::default()
+        };
+        let mut estimator = SkidEstimator::new(noisy.estimator_settings());
+        let (body, period) = ([0.4, 0.3], 0.1);
+        let mut x = [0.0, 0.0, 0.0];
+        let mut last = estimator.update(&x, None, None).unwrap();
+        for _ in 0..200 {
+            x = exact_unicycle_step(&x, &body, 0.0, period);
+            let sample = ImuSample { gyro_z: body[1], accel: [0.0, body[0] * body[1]] };
+            let odometry = [body[0], odometry_turn];
+            last = estimator.update(&x, Some(&odometry), Some(&sample)).unwrap();
+        }
+        last.reliance.trust
+    }
+
+    #[test]
+    fn wheels_that_turn_more_than_the_gyro_are_not_trusted() {
+        // the filter turns by the gyro, so the fixes fit it whatever the wheels say: only the
+        // odometry's shortfall against the gyro tells that the wheels spin or the body slides
+        let agreeing = trust_with_a_gyro_when_the_wheels_turn_at(0.3);
+        assert_eq!(agreeing, 1.0);
+        let slipping = trust_with_a_gyro_when_the_wheels_turn_at(0.6);
+        assert!(slipping < 0.9, "{slipping}");
+        let spinning = trust_with_a_gyro_when_the_wheels_turn_at(0.9);
+        assert_eq!(spinning, 0.0);
     }
 
     /// A plant whose true speed is `factor` times the odometry's, on a turning path with no
