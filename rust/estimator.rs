@@ -99,6 +99,29 @@ pub struct ImuNoise {
     pub gyro_bias_max: f64,
     /// The largest bias expected of the accelerometer [m/s^2].
     pub accel_bias_max: f64,
+    /// The skid's jerk density for a period whose sample is fused, in place of
+    /// [`EstimatorSettings::eta_jerk_noise`] [m/s^3 / sqrt(s)].
+    pub eta_jerk_noise: f64,
+}
+
+/// The skid chain's block of the process noise over one period: `eta <- eta_rate <- eta_accel
+/// <- white jerk` of density `eta_jerk_noise`, discretised exactly, with the white noise of
+/// `eta_rate_noise` on the rate (through `eta`) and of `eta_noise` on `eta` itself.
+fn skid_process_noise(settings: &EstimatorSettings, eta_jerk_noise: f64) -> [[f64; 3]; 3] {
+    let t = settings.period;
+    let qj = eta_jerk_noise.powi(2);
+    let jerk = [
+        [t.powi(5) / 20.0, t.powi(4) / 8.0, t.powi(3) / 6.0],
+        [t.powi(4) / 8.0, t.powi(3) / 3.0, t.powi(2) / 2.0],
+        [t.powi(3) / 6.0, t.powi(2) / 2.0, t],
+    ];
+    let mut q = jerk.map(|row| row.map(|value| qj * value));
+    let qr = settings.eta_rate_noise.powi(2);
+    q[0][0] += qr * t.powi(3) / 3.0 + settings.eta_noise.powi(2) * t;
+    q[0][1] += qr * t * t / 2.0;
+    q[1][0] += qr * t * t / 2.0;
+    q[1][1] += qr * t;
+    q
 }
 
 /// Settings of the skid estimator, derived from validated
@@ -165,6 +188,9 @@ pub struct SkidEstimator {
     /// The process noise of the skid's chain and of the biases, the same every period (its
     /// pose block is zero).
     constant_process_noise: ProcessNoise,
+    /// The same for a period whose IMU sample is fused (the skid's jerk density of
+    /// [`ImuNoise::eta_jerk_noise`]).
+    constant_process_noise_with_imu: ProcessNoise,
     noise_floor: NoiseFloor,
     consistency: Consistency,
     state: Option<StateVector>,
@@ -183,28 +209,15 @@ impl SkidEstimator {
     /// A filter with settings from validated [`crate::settings::ControllerSettings`].
     pub fn new(settings: EstimatorSettings) -> Self {
         let t = settings.period;
-        let mut q = ProcessNoise::default();
-        // the chain eta <- eta_rate <- eta_accel <- white jerk, discretised exactly
-        let qj = settings.eta_jerk_noise.powi(2);
-        let jerk = [
-            [t.powi(5) / 20.0, t.powi(4) / 8.0, t.powi(3) / 6.0],
-            [t.powi(4) / 8.0, t.powi(3) / 3.0, t.powi(2) / 2.0],
-            [t.powi(3) / 6.0, t.powi(2) / 2.0, t],
-        ];
-        for (i, row) in jerk.iter().enumerate() {
-            for (j, &value) in row.iter().enumerate() {
-                q.skid[i][j] = qj * value;
-            }
-        }
-        // white noise on eta_rate (through eta) and on eta itself
-        let qr = settings.eta_rate_noise.powi(2);
-        q.skid[0][0] += qr * t.powi(3) / 3.0 + settings.eta_noise.powi(2) * t;
-        q.skid[0][1] += qr * t * t / 2.0;
-        q.skid[1][0] += qr * t * t / 2.0;
-        q.skid[1][1] += qr * t;
-        q.scale = ODOMETRY_SCALE_WALK.powi(2) * t;
+        let mut q = ProcessNoise {
+            skid: skid_process_noise(&settings, settings.eta_jerk_noise),
+            scale: ODOMETRY_SCALE_WALK.powi(2) * t,
+            ..ProcessNoise::default()
+        };
+        let mut q_with_imu = q;
         if let Some(imu) = settings.imu {
             q.biases = [imu.gyro_bias_walk.powi(2) * t, imu.accel_bias_walk.powi(2) * t];
+            q_with_imu = ProcessNoise { skid: skid_process_noise(&settings, imu.eta_jerk_noise), ..q };
         }
         let noise_floor = NoiseFloor::new(
             settings.position_noise.unwrap_or(PRIOR_POSITION_NOISE),
@@ -213,6 +226,7 @@ impl SkidEstimator {
         Self {
             settings,
             constant_process_noise: q,
+            constant_process_noise_with_imu: q_with_imu,
             noise_floor,
             consistency: Consistency::new(settings.rho, settings.period),
             state: None,
@@ -556,10 +570,10 @@ impl SkidEstimator {
             predicted[5] = 0.0;
             f.skid = [[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3]];
         }
-        let mut process_noise = ProcessNoise {
-            pose: self.pose_process_noise(heading, measurement_variance),
-            ..self.constant_process_noise
-        };
+        let constant =
+            if from_gyro { self.constant_process_noise_with_imu } else { self.constant_process_noise };
+        let mut process_noise =
+            ProcessNoise { pose: self.pose_process_noise(heading, measurement_variance), ..constant };
         if let (true, Some(imu)) = (from_gyro, self.settings.imu) {
             // the gyro's window mean turns its noise into heading over the period
             process_noise.pose[2][2] += (imu.gyro_noise * period).powi(2);
@@ -732,6 +746,41 @@ mod tests {
         assert!((with_state[GYRO_BIAS] - 0.01).abs() < 2e-3, "gyro bias {}", with_state[GYRO_BIAS]);
         assert!((with_state[ACCEL_BIAS] - 0.03).abs() < 1e-2, "accel bias {}", with_state[ACCEL_BIAS]);
         assert!(with_error < 0.5 * without_error, "{with_error} vs {without_error}");
+    }
+
+    /// The largest error of the skid estimate over the last 30 s of 60 s on a turn under a skid
+    /// `0.05 sin(2 t)`, with exact fixes and IMU, the IMU's jerk density `eta_jerk_noise`.
+    fn worst_error_on_a_fast_skid_with_imu_jerk(eta_jerk_noise: f64) -> f64 {
+        let with_imu = ControllerSettings {
+            position_noise: Some(0.005),
+            heading_noise_deg: Some(0.5),
+            eta_jerk_noise_with_imu: eta_jerk_noise,
+            ..Default::default()
+        };
+        let mut estimator = SkidEstimator::new(with_imu.estimator_settings());
+        let (u, period) = ([0.4, 0.3], 0.1);
+        let eta = |t: f64| 0.05 * (2.0 * t).sin();
+        let mut x = [0.0, 0.0, 0.0];
+        estimator.update(&x, None, None).unwrap();
+        let mut worst = 0.0f64;
+        for k in 0..600 {
+            let t = k as f64 * period;
+            let (eta0, eta1) = (eta(t), eta(t + period));
+            x = exact_unicycle_step(&x, &u, 0.5 * (eta0 + eta1), period);
+            let sample = ImuSample { gyro_z: u[1], accel: [0.0, u[0] * u[1] - (eta1 - eta0) / period] };
+            let estimate = estimator.update(&x, Some(&u), Some(&sample)).unwrap();
+            if k >= 300 {
+                worst = worst.max((estimate.eta - eta1).abs());
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn with_an_imu_the_skid_follows_its_own_jerk_density() {
+        let loose = worst_error_on_a_fast_skid_with_imu_jerk(0.1);
+        let tight = worst_error_on_a_fast_skid_with_imu_jerk(0.01);
+        assert!(loose < 0.5 * tight, "{loose} vs {tight}");
     }
 
     /// The trust after 20 s on a turn whose wheels say `odometry_turn` [rad/s] while the body,

@@ -525,6 +525,10 @@ controller_settings! {
     /// How fast the accelerometer's bias may drift: spectral density of its random walk.
     [Estimator] "accel_bias_walk" accel_bias_walk: f64 = 0.002,
         unit "m/s^2/sqrt(s)", expected "a number >= 0 [m/s^2/sqrt(s)]", check non_negative;
+    /// `eta_jerk_noise` for a period whose IMU sample is fused: the accelerometer measures the
+    /// skid's rate, so the skid may be modelled as changing faster and followed with less lag.
+    [Estimator] "eta_jerk_noise_with_imu" eta_jerk_noise_with_imu: f64 = 0.1,
+        unit "m/s^3/sqrt(s)", expected "a number >= 0 [m/s^3/sqrt(s)]", check non_negative;
     /// How long the law runs as if ignoring the skid after the robot has worked at its grip
     /// (half the commands of the last second on an input limit or asking a centripetal load
     /// above half the grip, with `friction` or the assumed 0.3): a skid read then is the
@@ -681,6 +685,7 @@ impl ControllerSettings {
                 accel_noise: self.accel_noise.unwrap_or(TYPICAL_ACCEL_NOISE),
                 gyro_bias_walk: self.gyro_bias_walk,
                 accel_bias_walk: self.accel_bias_walk,
+                eta_jerk_noise: self.eta_jerk_noise_with_imu,
                 gyro_bias_max: GYRO_BIAS_MAX,
                 accel_bias_max: ACCEL_BIAS_MAX,
             }),

@@ -124,6 +124,7 @@ class MacController:
         accel_noise: float | None = None,  # [m/s^2]
         gyro_bias_walk: float = 0.0002,  # [rad/s/sqrt(s)]
         accel_bias_walk: float = 0.002,  # [m/s^2/sqrt(s)]
+        eta_jerk_noise_with_imu: float = 0.1,  # [m/s^3/sqrt(s)]
         grip_hold_time: float = 4.0,  # [s]
     ) -> Self: ...
     def step(

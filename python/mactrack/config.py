@@ -150,6 +150,7 @@ class EstimatorConfig:
     accel_noise: float | None = _owned("accel_noise")
     gyro_bias_walk: float = _owned("gyro_bias_walk")
     accel_bias_walk: float = _owned("accel_bias_walk")
+    eta_jerk_noise_with_imu: float = _owned("eta_jerk_noise_with_imu")
     grip_hold_time: float = _owned("grip_hold_time")
 
 
