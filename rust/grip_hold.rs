@@ -57,6 +57,12 @@ impl GripHold {
         self.left > 0
     }
 
+    /// Whether no command of the window was at the grip and no hold runs: the robot has
+    /// worked well within its grip for the last [`WINDOW_S`].
+    pub fn calm(&self) -> bool {
+        self.at_grip == 0 && self.left == 0
+    }
+
     /// Counts the step's command: `on_boundary` of the admissible inputs, `command` `[v, w]`.
     pub fn record(&mut self, command: &[f64; 2], on_boundary: bool) {
         let at_grip = on_boundary || (command[0] * command[1]).abs() > self.centripetal_max;

@@ -37,6 +37,7 @@ pub mod settings;
 pub mod solve;
 pub mod taylor;
 pub mod tracker;
+pub mod wheel_bias;
 
 #[cfg(feature = "python")]
 mod python;

@@ -19,6 +19,7 @@ use crate::output::OutputMap;
 use crate::solve::SolverSettings;
 use crate::taylor::MAX_ORDER;
 use crate::tracker::{MacTracker, SkidRate, SkidSource};
+use crate::wheel_bias::WheelBias;
 
 /// The section of the configuration file a setting belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -535,6 +536,11 @@ controller_settings! {
     /// robot's own slide (`grip_hold` module docs). 0: the estimate is always used.
     [Estimator] "grip_hold_time" grip_hold_time: f64 = 4.0,
         unit "s", expected "a number >= 0 [s] (0: never held)", check non_negative;
+    /// Time constant over which the wheels' steady speed error (what the odometry measures
+    /// beyond the speeds the law's model commanded) is learned and taken off the command
+    /// (`wheel_bias` module docs). 0: not learned.
+    [Estimator] "wheel_bias_time_constant" wheel_bias_time_constant: f64 = 6.0,
+        unit "s", expected "0 (not learned) or a number >= T [s]", check non_negative;
 }
 
 /// The lateral time constant with the skid estimate and ideal wheels, in sampling periods.
@@ -574,6 +580,14 @@ impl ControllerSettings {
                 name: "lateral_time_constant",
                 value: tau.to_string(),
                 expected: format!("0 (off) or a number >= T = {} [s]", self.period),
+            });
+        }
+        let tau = self.wheel_bias_time_constant;
+        if tau != 0.0 && tau < self.period {
+            return Err(Error::Invalid {
+                name: "wheel_bias_time_constant",
+                value: tau.to_string(),
+                expected: format!("0 (not learned) or a number >= T = {} [s]", self.period),
             });
         }
         Ok(())
@@ -707,12 +721,19 @@ impl ControllerSettings {
             SkidRateChoice::Extrapolate => SkidRate::Extrapolate,
             SkidRateChoice::Hold => SkidRate::Hold,
         };
-        let tracker = MacTracker::new(law, source, rate);
-        if self.skid != SkidChoice::Estimate || self.grip_hold_time == 0.0 {
+        let mut tracker = MacTracker::new(law, source, rate);
+        if self.skid != SkidChoice::Estimate {
             return Ok(tracker);
         }
-        let grip = self.friction.unwrap_or(ASSUMED_FRICTION) * GRAVITY * TYRE_LOAD_SHARE;
-        Ok(tracker.with_grip_hold(GripHold::new(grip, self.period, self.grip_hold_time)))
+        if self.grip_hold_time > 0.0 {
+            let grip = self.friction.unwrap_or(ASSUMED_FRICTION) * GRAVITY * TYRE_LOAD_SHARE;
+            tracker = tracker.with_grip_hold(GripHold::new(grip, self.period, self.grip_hold_time));
+        }
+        if self.wheel_bias_time_constant > 0.0 {
+            let bias = WheelBias::new(self.wheel_bias_time_constant, self.period, &self.input_bounds());
+            tracker = tracker.with_wheel_bias(bias);
+        }
+        Ok(tracker)
     }
 }
 

@@ -8,6 +8,7 @@ use crate::estimator::{ImuSample, SkidEstimate, SkidEstimator};
 use crate::grip_hold::GripHold;
 use crate::mac::{MacLaw, MacStep, SkidForecast};
 use crate::output::wrap_angle;
+use crate::wheel_bias::WheelBias;
 
 /// How close to a limit of the admissible inputs a command counts as on it (the solve's
 /// projection lands on the boundary to rounding).
@@ -96,20 +97,31 @@ pub struct MacTracker {
     skid: SkidSource,
     rate: SkidRate,
     last_moved: Option<[f64; 2]>,
+    /// The command issued at the last step.
+    last_command: Option<[f64; 2]>,
     /// The estimate's hold at the grip, when estimating with a hold time.
     grip_hold: Option<GripHold>,
+    /// The wheels' learned speed error, when estimating with its time constant.
+    wheel_bias: Option<WheelBias>,
 }
 
 impl MacTracker {
     /// Combines a law and a skid source.
     pub fn new(law: MacLaw, skid: SkidSource, rate: SkidRate) -> Self {
-        Self { law, skid, rate, last_moved: None, grip_hold: None }
+        Self { law, skid, rate, last_moved: None, last_command: None, grip_hold: None, wheel_bias: None }
     }
 
     /// The same tracker with the estimate held back while the robot works at its grip
     /// ([`crate::grip_hold`]).
     pub fn with_grip_hold(mut self, grip_hold: GripHold) -> Self {
         self.grip_hold = Some(grip_hold);
+        self
+    }
+
+    /// The same tracker with the wheels' steady speed error learned from the odometry and
+    /// taken off the command ([`crate::wheel_bias`]).
+    pub fn with_wheel_bias(mut self, wheel_bias: WheelBias) -> Self {
+        self.wheel_bias = Some(wheel_bias);
         self
     }
 
@@ -132,8 +144,12 @@ impl MacTracker {
             SkidSource::Ignore => {}
         }
         self.last_moved = None;
+        self.last_command = None;
         if let Some(hold) = &mut self.grip_hold {
             hold.reset();
+        }
+        if let Some(bias) = &mut self.wheel_bias {
+            bias.reset();
         }
     }
 
@@ -146,7 +162,8 @@ impl MacTracker {
     /// applied (the command itself for ideal wheels). `measurement` says
     /// whether `pose` holds an absolute position or only a heading (with a dead-reckoned
     /// position, which cannot show skid). `imu` is the IMU's sample of the last period, which
-    /// the estimator fuses when configured to; the other skid sources do not use it.
+    /// the estimator fuses when configured to; the other skid sources do not use it. With the
+    /// wheels' speed error learned ([`crate::wheel_bias`]), the command is the law's less it.
     pub fn step(
         &mut self,
         sensed: &Sensed,
@@ -197,7 +214,20 @@ impl MacTracker {
         if self.rate == SkidRate::Hold {
             skid.eta_rate = 0.0;
         }
-        let step = self.law.step(&pose_used, reference_now, reference_next, skid)?;
+        let calm = self.grip_hold.as_ref().is_none_or(GripHold::calm);
+        let trusted = estimate.as_ref().is_some_and(|e| e.reliance.trust >= 1.0);
+        if let (Some(bias), Some(measured), Some(moved), true) =
+            (&mut self.wheel_bias, odometry, self.last_moved, trusted && calm && imu.is_none())
+        {
+            bias.learn(&measured, &moved);
+        }
+        let mut step = self.law.step(&pose_used, reference_now, reference_next, skid)?;
+        if let Some(bias) = &self.wheel_bias {
+            let bounds = self.law.settings().bounds;
+            let admissible = self.last_command.map_or(bounds, |previous| bounds.around(&previous));
+            step.control = bias.command(&step.control, &admissible);
+        }
+        self.last_command = Some(step.control);
         self.last_moved = Some(step.moved);
         if let Some(hold) = &mut self.grip_hold {
             let planes = self.law.settings().bounds.planes();

@@ -76,11 +76,14 @@ class EstimatorConfig:
 
     def kwargs(self) -> dict:
         """The configuration as keyword arguments of ``MacController`` estimating the skid,
-        the grip hold off: what the law gets while the robot works at its grip depends on the
-        law's commands, not on the filter, and is held to its rule in tests/test_grip_hold.py."""
+        the grip hold and the wheels' learned speed error off: what the law gets while the
+        robot works at its grip, and the command's correction for what the wheels deliver
+        beyond it, depend on the law's commands, not on the filter, and are held to their
+        rules in tests/test_grip_hold.py and tests/test_wheel_bias.py."""
         return {name: getattr(self, name) for name in self.__dataclass_fields__} | {
             "skid": "estimate",
             "grip_hold_time": 0.0,
+            "wheel_bias_time_constant": 0.0,
         }
 
     @property

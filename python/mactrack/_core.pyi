@@ -126,6 +126,7 @@ class MacController:
         accel_bias_walk: float = 0.002,  # [m/s^2/sqrt(s)]
         eta_jerk_noise_with_imu: float = 0.1,  # [m/s^3/sqrt(s)]
         grip_hold_time: float = 4.0,  # [s]
+        wheel_bias_time_constant: float = 6.0,  # [s]
     ) -> Self: ...
     def step(
         self,

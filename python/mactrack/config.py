@@ -152,6 +152,7 @@ class EstimatorConfig:
     accel_bias_walk: float = _owned("accel_bias_walk")
     eta_jerk_noise_with_imu: float = _owned("eta_jerk_noise_with_imu")
     grip_hold_time: float = _owned("grip_hold_time")
+    wheel_bias_time_constant: float = _owned("wheel_bias_time_constant")
 
 
 #: The configuration sections whose keys are controller settings.
