@@ -214,11 +214,12 @@ impl SkidEstimator {
             scale: ODOMETRY_SCALE_WALK.powi(2) * t,
             ..ProcessNoise::default()
         };
-        let mut q_with_imu = q;
         if let Some(imu) = settings.imu {
             q.biases = [imu.gyro_bias_walk.powi(2) * t, imu.accel_bias_walk.powi(2) * t];
-            q_with_imu = ProcessNoise { skid: skid_process_noise(&settings, imu.eta_jerk_noise), ..q };
         }
+        let q_with_imu = settings
+            .imu
+            .map_or(q, |imu| ProcessNoise { skid: skid_process_noise(&settings, imu.eta_jerk_noise), ..q });
         let noise_floor = NoiseFloor::new(
             settings.position_noise.unwrap_or(PRIOR_POSITION_NOISE),
             settings.heading_noise.unwrap_or(PRIOR_HEADING_NOISE),

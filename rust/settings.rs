@@ -574,20 +574,27 @@ impl ControllerSettings {
         if self.output == OutputChoice::Point && self.c <= 0.0 {
             return Err(Error::OutOfRange { name: "c", value: self.c, expected: C_EXPECTED });
         }
-        let tau = self.lateral_time_constant();
+        self.check_off_or_slower_than_a_period("lateral_time_constant", self.lateral_time_constant(), "off")?;
+        self.check_off_or_slower_than_a_period(
+            "wheel_bias_time_constant",
+            self.wheel_bias_time_constant,
+            "not learned",
+        )
+    }
+
+    /// A time constant `tau` [s] is 0 (`off_means`) or at least the period: the error names
+    /// the key `name`.
+    fn check_off_or_slower_than_a_period(
+        &self,
+        name: &'static str,
+        tau: f64,
+        off_means: &str,
+    ) -> Result<(), Error> {
         if tau != 0.0 && tau < self.period {
             return Err(Error::Invalid {
-                name: "lateral_time_constant",
+                name,
                 value: tau.to_string(),
-                expected: format!("0 (off) or a number >= T = {} [s]", self.period),
-            });
-        }
-        let tau = self.wheel_bias_time_constant;
-        if tau != 0.0 && tau < self.period {
-            return Err(Error::Invalid {
-                name: "wheel_bias_time_constant",
-                value: tau.to_string(),
-                expected: format!("0 (not learned) or a number >= T = {} [s]", self.period),
+                expected: format!("0 ({off_means}) or a number >= T = {} [s]", self.period),
             });
         }
         Ok(())
